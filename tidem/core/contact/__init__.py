@@ -1,0 +1,20 @@
+"""Contact laws, chosen by name (``contact: {model: linear}`` in a case).
+
+Each law is a data-oriented class with ``hist_size``, ``force(...)``,
+``swap_history(h)`` and ``strain_energy(...)`` ``ti.func``s and a per-material-pair
+parameter table; the engine compiles the chosen one in with ``ti.static``.
+"""
+from .linear import (LinearLaw, damping_ratio_from_restitution, max_normal_stiffness, pair_table,
+                     restitution_from_damping_ratio)
+
+LAWS = {"linear": LinearLaw}
+
+
+def make_law(name: str, dim: int, dtype, materials: list[dict]):
+    if name not in LAWS:
+        raise ValueError(f"contact model {name!r} is not one of {', '.join(LAWS)}")
+    return LAWS[name](dim, dtype, pair_table(materials))
+
+
+__all__ = ["LAWS", "make_law", "LinearLaw", "pair_table", "max_normal_stiffness",
+           "damping_ratio_from_restitution", "restitution_from_damping_ratio"]

@@ -1,0 +1,171 @@
+"""Linear contact law, as PFC users know it.
+
+Normal: ``Fn = kn Un`` (seed 000 eq. 1) plus a normal viscous dashpot
+``c = 2 zeta sqrt(m* kn)``; shear: incremental ``dFs = -ks dUs`` (seed 000 eq. 2),
+the stored shear force rotated onto the current tangent plane each step and capped
+by ``mu kn Un`` (the elastic normal force, PFC's slip model).  The net normal force
+may turn tensile while the dashpot dominates at separation (as in LAMMPS/LIGGGHTS);
+this is what the closed-form restitution ``exp(-zeta pi / sqrt(1 - zeta^2))`` assumes.
+
+Stiffness per contact: ``contact`` mode uses kn, ks directly (harmonic mean for two
+materials); ``series`` (PFC ball stiffness) is resolved on the host to contact
+values ``kA kB / (kA + kB)``; ``modulus`` computes ``kn = pi R^2 E* / (R1 + R2)``
+with R the smaller radius (seed 003 eq. 1) and ``ks = kn / k*``.
+
+A law is: declared per-pair parameters, a history layout (here the shear force on
+the owner particle, ``dim`` components), and one ``ti.func`` used unchanged for
+particle-particle and particle-wall contacts (wall: ``rj = 0``).
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+MODE_STIFFNESS = 0
+MODE_MODULUS = 1
+
+# columns of the per-pair parameter table
+C_MODE, C_KN, C_KS, C_MU, C_ZETA, C_CN = range(6)   # C_CN: 2 zeta sqrt(kn), stiffness mode
+NCOLS = 6
+
+
+def damping_ratio_from_restitution(e: float) -> float:
+    """Critical-damping ratio of a linear spring-dashpot giving restitution ``e``."""
+    if not 0.0 < e <= 1.0:
+        raise ValueError(f"restitution {e} must be in (0, 1]")
+    if e == 1.0:
+        return 0.0
+    le = math.log(e)
+    return -le / math.sqrt(le * le + math.pi * math.pi)
+
+
+def restitution_from_damping_ratio(zeta: float) -> float:
+    return math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta * zeta))
+
+
+def pair_table(materials: list[dict]) -> np.ndarray:
+    """Per material pair parameters ``[nmat, nmat, NCOLS]`` from material dicts.
+
+    Each material: ``stiffness`` in {contact, series, modulus}, ``kn``, ``ks`` (or
+    ``modulus``, ``stiffness_ratio``), ``friction``, ``damping_ratio``.
+    """
+    n = len(materials)
+    tab = np.zeros((n, n, NCOLS))
+    for a, ma in enumerate(materials):
+        for b, mb in enumerate(materials):
+            modes = {ma["stiffness"], mb["stiffness"]}
+            if "modulus" in modes:
+                if modes != {"modulus"}:
+                    raise ValueError(f"materials {ma['name']!r} and {mb['name']!r} mix 'modulus' "
+                                     "with another stiffness mode")
+                tab[a, b, C_MODE] = MODE_MODULUS
+                tab[a, b, C_KN] = _harmonic(ma["modulus"], mb["modulus"])
+                tab[a, b, C_KS] = 0.5 * (ma["stiffness_ratio"] + mb["stiffness_ratio"])
+            elif "series" in modes:
+                tab[a, b, C_KN] = ma["kn"] * mb["kn"] / (ma["kn"] + mb["kn"])
+                tab[a, b, C_KS] = ma["ks"] * mb["ks"] / (ma["ks"] + mb["ks"])
+            else:
+                tab[a, b, C_KN] = _harmonic(ma["kn"], mb["kn"])
+                tab[a, b, C_KS] = _harmonic(ma["ks"], mb["ks"])
+            tab[a, b, C_MU] = min(ma["friction"], mb["friction"])  # PFC: the smaller one
+            tab[a, b, C_ZETA] = 0.5 * (ma["damping_ratio"] + mb["damping_ratio"])
+            if tab[a, b, C_MODE] == MODE_STIFFNESS:
+                tab[a, b, C_CN] = 2.0 * tab[a, b, C_ZETA] * math.sqrt(tab[a, b, C_KN])
+    return tab
+
+
+def _harmonic(a: float, b: float) -> float:
+    return 2.0 * a * b / (a + b)
+
+
+def max_normal_stiffness(tab: np.ndarray, r_max: float) -> tuple[float, float]:
+    """Largest kn and ks any contact can have (modulus mode: equal spheres of r_max,
+    or a sphere of r_max on a wall: kn = pi r E*)."""
+    kn = np.where(tab[..., C_MODE] == MODE_MODULUS, math.pi * r_max * tab[..., C_KN], tab[..., C_KN])
+    ks = np.where(tab[..., C_MODE] == MODE_MODULUS, kn / np.maximum(tab[..., C_KS], 1e-300),
+                  tab[..., C_KS])
+    return float(kn.max()), float(ks.max())
+
+
+@ti.data_oriented
+class LinearLaw:
+    name = "linear"
+
+    def __init__(self, dim: int, dtype, table: np.ndarray):
+        self.dim, self.dtype = dim, dtype
+        self.hist_size = dim
+        nmat = table.shape[0]
+        self.nmat = nmat
+        self.uses_modulus = bool(np.any(table[..., C_MODE] == MODE_MODULUS))
+        self.table = ti.Vector.field(NCOLS, dtype)
+        fb = ti.FieldsBuilder()
+        fb.dense(ti.ij, (nmat, nmat)).place(self.table)
+        self._tree = fb.finalize()
+        self.table.from_numpy(table)
+
+    def destroy(self):
+        if self._tree is not None:
+            self._tree.destroy()
+            self._tree = None
+
+    @ti.func
+    def _stiffness_any(self, prm, ri, rj):
+        """Per-contact stiffness when some material uses the modulus mode."""
+        kn = prm[C_KN]
+        ks = prm[C_KS]
+        if prm[C_MODE] == MODE_MODULUS:
+            rmin = ri
+            if rj > 0.0:   # rj = 0: a wall, R1 + R2 -> R1
+                rmin = ti.min(ri, rj)
+            kn = 3.141592653589793 * rmin * rmin * prm[C_KN] / (ri + rj)
+            ks = kn / prm[C_KS]
+        return kn, ks
+
+    @ti.func
+    def swap_history(self, h):
+        """History seen from the other particle of the pair."""
+        return -h
+
+    @ti.func
+    def force(self, mi, mj, ri, rj, m_eff, delta, n, vrel, dt, h):
+        """Force on particle i at a contact with j (n points from i to j, vrel is the
+        velocity of j's contact point relative to i's).  Returns the force, the new
+        history, and the energy dissipated by slip and by the dashpot this step."""
+        prm = self.table[mi, mj]
+        kn = prm[C_KN]
+        ks = prm[C_KS]
+        cn = prm[C_CN] * ti.sqrt(m_eff)
+        if ti.static(self.uses_modulus):
+            kn, ks = self._stiffness_any(prm, ri, rj)
+            cn = 2.0 * prm[C_ZETA] * ti.sqrt(m_eff * kn)
+        vn = vrel.dot(n)
+        vt = vrel - vn * n
+        fn_el = kn * delta
+        fn = fn_el - cn * vn
+        # rotate the stored shear force onto the current tangent plane, keeping its size
+        hn = h.dot(n)
+        ht = h - hn * n
+        # restore |h|: sqrt(1 + hn^2/|ht|^2) to first order (the contact turns little
+        # in a step); branch-free, and exact when h = 0
+        ht *= 1.0 + 0.5 * hn * hn / (ht.dot(ht) + 1e-300)
+        ft_trial = ht + ks * dt * vt
+        cap = prm[C_MU] * fn_el
+        ft2 = ft_trial.dot(ft_trial)
+        ft = ft_trial
+        e_slip = 0.0
+        if ft2 > cap * cap:
+            ft = ft_trial * (cap / ti.sqrt(ft2))
+            # slip work: mean shear force times the slip displacement (ft_trial - ft) / ks
+            e_slip = 0.5 * (ht + ft).dot(ft_trial - ft) / ks
+        e_damp = cn * vn * vn * dt
+        return -fn * n + ft, ft, e_slip, e_damp
+
+    @ti.func
+    def strain_energy(self, mi, mj, ri, rj, delta, h):
+        prm = self.table[mi, mj]
+        kn = prm[C_KN]
+        ks = prm[C_KS]
+        if ti.static(self.uses_modulus):
+            kn, ks = self._stiffness_any(prm, ri, rj)
+        return 0.5 * kn * delta * delta + 0.5 * h.dot(h) / ks
