@@ -52,12 +52,14 @@ def lattice(n: int, dim: int = 3, seed: int = 12345):
         pos[:, :2] += rng.uniform(-JITTER, JITTER, size=(len(pos), 2))
         order = np.lexsort((pos[:, 0], pos[:, 1], pos[:, 2]))
         return pos[order][:n], (nx * SPACING, ny * SPACING)
+    # 2D: no shared settled packing exists, so the comparable dense state is a
+    # square lattice of touching disks, 20 layers deep, loaded by gravity (Z ~ 4)
     nx = int(math.ceil(n / NZ))
+    pitch = 2.0 * R * (1.0 - 1e-6)   # a 2 nm overlap: every lattice neighbour in contact
     i, k = np.meshgrid(np.arange(nx), np.arange(NZ), indexing="ij")
-    pos = np.stack([(i.ravel() + 0.5), (k.ravel() + 0.5)], 1) * SPACING
-    pos[:, 0] += rng.uniform(-JITTER, JITTER, size=len(pos))
+    pos = np.stack([(i.ravel() + 0.5), (k.ravel() + 0.5)], 1) * pitch
     order = np.lexsort((pos[:, 0], pos[:, 1]))
-    return pos[order][:n], (nx * SPACING,)
+    return pos[order][:n], (nx * pitch,)
 
 
 def read_packing(path: str):
@@ -109,7 +111,7 @@ def run_bench(dim=3, n=10000, packing=None, steps=None, arch=None, final=None, s
         start = "file"
     else:
         pos, box = lattice(n, dim)
-        start = "lattice"
+        start = "lattice" if dim == 3 else "square_lattice_2d"
     warm, timed = steps or STEPS.get(n, (1000, 4000))
     t0 = time.perf_counter()
     w = build_world(pos, box, dim, arch=arch, precision=precision)

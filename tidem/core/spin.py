@@ -5,8 +5,9 @@ parallel loops.  On virtual machines an idle vCPU halts, and waking it costs a
 few hundred microseconds: more than a whole DEM step of a 10k-particle bed.  MPI
 codes (LIGGGHTS, LAMMPS) and OpenMP runtimes avoid this by busy-waiting.  tidem
 gets the same effect with one helper process per core at the SCHED_IDLE policy:
-it runs only when a core has nothing else to do, so it never takes time from the
-workers, and a core running it is awake when a worker needs it.
+it runs only when a core has nothing else to do, and a core running it is awake
+when a worker needs it.  A virtual machine is still charged for the spinning, which
+slows long loops, so only small worlds (short loops, where waking dominates) spin.
 
 The helper spins only between :func:`spin_on` and :func:`spin_off` (World.run),
 blocks otherwise, and exits with its parent.  ``TIDEM_SPIN=0`` turns it off.
@@ -39,6 +40,10 @@ while True:
 """
 
 _procs: list = []
+
+# Measured on 2 cores: at 10k particles spinning gives 1.6x, at 50k it costs 15 %
+# (a busy vCPU is charged even at SCHED_IDLE), so worlds above this size do not spin.
+MAX_PARTICLES = 20000
 
 
 def enabled() -> bool:

@@ -786,12 +786,13 @@ class World:
             from ..io.progress import progress as make_progress
 
             bar = make_progress(int(steps), enabled=True, desc="steps")
-        if self.arch == "cpu":
+        spinning = self.arch == "cpu" and self.n <= spin.MAX_PARTICLES
+        if spinning:
             spin.spin_on(backend._state["threads"] or os.cpu_count() or 1)
         try:
             self._advance(target, bar)
         finally:
-            if self.arch == "cpu":
+            if spinning:
                 spin.spin_off()
             if bar is not None:
                 bar.close()
