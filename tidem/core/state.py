@@ -38,7 +38,7 @@ class Particles:
     NUMPY_FIELDS = ("x", "v", "w", "q", "radius", "mass", "inertia", "material", "flags", "group",
                     "pid")
 
-    def __init__(self, dim: int, capacity: int, dtype, hist_size: int, wall_slots: int = 4):
+    def __init__(self, dim: int, capacity: int, dtype, hist_size: int, wall_slots: int = 3):
         self.dim, self.capacity, self.dtype = dim, int(capacity), dtype
         self.hist_size, self.wall_slots = hist_size, wall_slots
         adim, odim = angular_dim(dim), orientation_dim(dim)
@@ -96,20 +96,23 @@ class Particles:
         out["wall_hist"] = self.wall_hist.to_numpy()[:n]
         return out
 
-    def from_numpy(self, data: dict, n: int):
-        """Load ``n`` particles from arrays shaped like :meth:`to_numpy` (padding the rest)."""
+    def from_numpy(self, data: dict, n: int, start: int = 0):
+        """Write particles ``start .. n-1`` from arrays shaped like :meth:`to_numpy`
+        (rows ``0 .. n-start-1``), one field at a time to keep host copies small."""
         if n > self.capacity:
             raise ValueError(f"{n} particles exceed capacity {self.capacity}")
         for name, arr in data.items():
             field = getattr(self, name)
             full = field.to_numpy()
             arr = np.asarray(arr)
-            if name == "wall_hist" or name == "wall_id":
+            rows = n - start
+            if name in ("wall_hist", "wall_id"):
                 k = min(arr.shape[1], full.shape[1])
-                full[:n, :k] = arr[:n, :k]
+                full[start:n, :k] = arr[:rows, :k]
             else:
-                full[:n] = arr[:n]
+                full[start:n] = arr[:rows]
             field.from_numpy(full)
+            del full
         self.count[None] = n
 
 

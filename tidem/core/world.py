@@ -259,15 +259,13 @@ class World:
         if self.dim == 3:
             q[:, 0] = 1.0
         flags = np.where(np.broadcast_to(np.asarray(fixed, bool), (len(x),)), FIXED, 0)
-        data = P.to_numpy()
         new = {"x": x, "v": v, "w": np.zeros((len(x), self.adim)), "q": q,
                "radius": r, "mass": mass, "inertia": inertia, "material": mat,
                "flags": flags.astype(np.int32), "group": np.full(len(x), group, np.int32),
                "pid": ids.astype(np.int32),
                "wall_id": np.full((len(x), P.wall_slots), -1, np.int32),
                "wall_hist": np.zeros((len(x), P.wall_slots, P.hist_size))}
-        merged = {k: np.concatenate([data[k], new[k]]) for k in new}
-        P.from_numpy(merged, n0 + len(x))
+        P.from_numpy(new, n0 + len(x), start=n0)
         self._dirty_list = self._dirty_dt = True
         self._r_max_listed = None
         return ids
@@ -713,11 +711,25 @@ class World:
             raise ValueError(f"engine.skin must be > 0, got {skin}")
         return 2.0 * float(r.max()) + skin, skin, float(r.max())
 
+    def _estimate_slots(self, skin: float) -> int:
+        """Slots per particle for the first list: the largest half-list count of the
+        current packing plus a margin (overflow later regrows it)."""
+        from scipy.spatial import cKDTree
+
+        n = self.P.n
+        x = self.P.x.to_numpy()[:n]
+        r = self.P.radius.to_numpy()[:n]
+        # full neighbour counts (self excluded) without materialising the pairs
+        counts = cKDTree(x).query_ball_point(x, 2.0 * float(r.max()) + skin,
+                                             return_length=True) - 1
+        # the half list holds up to ~0.85 of the busiest particle's neighbours
+        return int(max(10, math.ceil(0.75 * counts.max()) + 3))
+
     def _replace_neighbor_list(self, capacity, carry=None, n=0, slots=None):
         cell, skin, rmax = self._cell_and_skin()
         if slots is None:
             slots = self.N.slots if self.N is not None else (
-                self.neighbor_slots or (10 if self.dim == 2 else 16))
+                self.neighbor_slots or self._estimate_slots(skin))
         slots = max(slots, 10)   # the rebuild stages a particle's state in its slots
         if self.N is not None:
             self.N.destroy()
@@ -967,20 +979,20 @@ class World:
         return self.W.p.to_numpy()[: len(self.wall_specs)]
 
     def contacts(self) -> dict:
-        """Particle-particle contacts now: pairs (i, j), overlaps, normals."""
-        self._prepare()
-        lst = self.N.export()
-        x, r = self.P.x.to_numpy()[: self.n], self.P.radius.to_numpy()[: self.n]
-        n = self.n
-        pid = self._pid()
-        k = np.minimum(lst["cnt"][:n], self.N.slots)
-        rows = np.repeat(np.arange(n), k)
-        cols = lst["nbr"][:n][np.arange(self.N.slots)[None, :] < k[:, None]]
-        d = x[cols] - x[rows]
+        """Particle-particle contacts now (overlap > 0): ids i < j, overlaps, unit
+        normals from i to j.  Geometric, so it needs no neighbour list."""
+        from scipy.spatial import cKDTree
+
+        x, r = self.positions, self.radii
+        if len(x) < 2:
+            return {"i": np.zeros(0, int), "j": np.zeros(0, int), "overlap": np.zeros(0),
+                    "normal": np.zeros((0, self.dim))}
+        pairs = cKDTree(x).query_pairs(2.0 * float(r.max()), output_type="ndarray")
+        d = x[pairs[:, 1]] - x[pairs[:, 0]]
         dist = np.linalg.norm(d, axis=1)
-        ov = r[rows] + r[cols] - dist
+        ov = r[pairs[:, 0]] + r[pairs[:, 1]] - dist
         sel = ov > 0
-        return {"i": pid[rows[sel]], "j": pid[cols[sel]], "overlap": ov[sel],
+        return {"i": pairs[sel, 0], "j": pairs[sel, 1], "overlap": ov[sel],
                 "normal": d[sel] / dist[sel, None]}
 
     def coordination_number(self) -> float:
