@@ -107,6 +107,14 @@ class Engine:
 
 
 @ti.func
+def not_finite(a):
+    """NaN or inf, tested on the bits: fast-math lets the compiler assume floats
+    are finite, which folds ``a != a`` away."""
+    bits = ti.bit_cast(ti.cast(a, ti.f64), ti.u64)
+    return (bits >> ti.u64(52)) & ti.u64(0x7FF) == ti.u64(0x7FF)
+
+
+@ti.func
 def cross_wr(w, r):
     """Angular velocity times lever arm (2D: w is a 1-vector)."""
     if ti.static(r.n == 2):
@@ -139,7 +147,8 @@ class World:
                  dt_safety: float = 0.2, skin: float | None = None, local_damping: float = 0.0,
                  viscous_damping: float = 0.0, precision: str = "f64", contact: str = "linear",
                  track_energy: bool = True, capacity: int = 1024, arch: str | None = None,
-                 seed: int | None = None, neighbor_slots: int | None = None):
+                 seed: int | None = None, neighbor_slots: int | None = None,
+                 pair_loop: str = "auto", max_radius: float | None = None):
         if dim not in (2, 3):
             raise ValueError(f"dim must be 2 or 3, got {dim}")
         self.arch = backend.init(arch=arch, seed=seed)
@@ -149,7 +158,11 @@ class World:
         self.precision = precision
         self.contact_model = contact
         self.track_energy = bool(track_energy)
-        self.coloured = self.arch == "cpu"
+        # pair loop: "slabs" (even then odd x-slabs, plain stores; the CPU default) or
+        # "atomic" (one thread per particle, atomic adds; the GPU default)
+        if pair_loop not in ("auto", "slabs", "atomic"):
+            raise ValueError(f"pair_loop {pair_loop!r} is not one of auto, slabs, atomic")
+        self.coloured = (self.arch == "cpu") if pair_loop == "auto" else pair_loop == "slabs"
         if domain is None:
             domain = (np.full(dim, -1.0), np.full(dim, 1.0))
         self.lo = np.asarray(domain[0], float).reshape(dim)
@@ -166,6 +179,9 @@ class World:
         self.local_damping = float(local_damping)
         self.viscous_damping = float(viscous_damping)
         self.neighbor_slots = neighbor_slots
+        # largest radius the cell grid must allow for (radius expansion grows them):
+        # cells sized for it up front avoid a new grid, hence new kernels, later
+        self.max_radius = max_radius
         self.materials: list[dict] = []
         self.wall_specs: list[dict] = []
         self.callbacks: list[_Callback] = []
@@ -561,10 +577,10 @@ class World:
                     p.w[i] = w_new
                 if ti.static(self.track_energy):
                     ti.atomic_add(self.E.acc[W_GRAVITY], m * self.E.gravity[None].dot(x_new - x))
-                # guards: NaN, or a step longer than half a radius (a blow-up)
+                # guards: NaN/inf, or a step longer than half a radius (a blow-up)
                 step2 = (x_new - x).dot(x_new - x)
                 r = p.radius[i]
-                if not (step2 == step2):
+                if not_finite(step2):
                     self.E.bad[None] = i      # any offender will do: a plain store
                 if step2 > 0.25 * r * r:
                     self.E.runaway[None] = i
@@ -706,10 +722,17 @@ class World:
     def _cell_and_skin(self):
         n = self.P.n
         r = self.P.radius.to_numpy()[:n]
-        skin = self.skin_user if self.skin_user is not None else 0.4 * float(r.mean())
+        if self.skin_user is None:
+            # fixed by the first list, so later radius changes keep the compiled kernels
+            if getattr(self, "_auto_skin", None) is None:
+                self._auto_skin = 0.4 * float(r.mean())
+            skin = self._auto_skin
+        else:
+            skin = self.skin_user
         if skin <= 0:
             raise ValueError(f"engine.skin must be > 0, got {skin}")
-        return 2.0 * float(r.max()) + skin, skin, float(r.max())
+        rmax = max(float(r.max()), self.max_radius or 0.0)
+        return 2.0 * rmax + skin, skin, rmax
 
     def _estimate_slots(self, skin: float) -> int:
         """Slots per particle for the first list: the largest half-list count of the
@@ -740,8 +763,8 @@ class World:
             self.N.import_previous(carry, n)
 
     def _rebuild(self):
-        if self.N is None or self._r_max_listed is None or \
-                self._cell_and_skin()[2] > self._r_max_listed or self.N.capacity != self.P.capacity:
+        if self.N is None or self.N.capacity != self.P.capacity or \
+                self._cell_and_skin()[0] > self.N.cell:
             carry = self.N.export() if self.N is not None and self.N.builds else None
             self._replace_neighbor_list(self.P.capacity, carry, self.P.n)
         self._kernels()["build"]()
@@ -1046,10 +1069,48 @@ class World:
         self.step_count, self.time = int(d["clock"][0]), float(d["clock"][1])
         carry = {k[3:]: d[k] for k in ("nb_cnt", "nb_nbr", "nb_hist")} if "nb_cnt" in d else None
         self._dirty_dt = True
-        self._replace_neighbor_list(self.P.capacity, carry, n,
-                                    slots=None if carry is None else carry["nbr"].shape[1])
-        self.N.builds = 1
+        if self._list_fits(carry):
+            # same grid and capacity: keep the list object and its compiled kernels
+            if carry is not None:
+                self.N.import_previous(carry, n)
+            else:
+                self.N.cnt.fill(0)
+        else:
+            self._replace_neighbor_list(self.P.capacity, carry, n,
+                                        slots=None if carry is None else carry["nbr"].shape[1])
+        self.N.builds = max(self.N.builds, 1)
         self._dirty_list = True
+
+    def _list_fits(self, carry) -> bool:
+        N = self.N
+        if N is None or N.capacity != self.P.capacity or self.P.n == 0:
+            return False
+        if carry is not None and carry["nbr"].shape[1] > N.slots:
+            return False
+        cell, skin, rmax = self._cell_and_skin()
+        return cell <= N.cell and skin == N.skin
+
+    def set_radii(self, radii, ids=None):
+        """Change radii at constant density (mass and inertia follow), e.g. for the
+        radius-expansion method of sample preparation."""
+        r_new = np.asarray(radii, float)
+        ids = np.arange(self.n) if ids is None else np.atleast_1d(ids)
+        r_new = np.broadcast_to(r_new, ids.shape)
+        if np.any(~(r_new > 0)):
+            k = ids[np.flatnonzero(~(r_new > 0))[0]]
+            raise ValueError(f"particle {k}: radius must be > 0")
+        slots = self.slots_of(ids)
+        r = self.P.radius.to_numpy()
+        m = self.P.mass.to_numpy()
+        inertia = self.P.inertia.to_numpy()
+        scale = r_new / r[slots]
+        r[slots] = r_new
+        m[slots] *= scale ** self.dim
+        inertia[slots] *= scale ** (self.dim + 2)
+        self.P.radius.from_numpy(r)
+        self.P.mass.from_numpy(m)
+        self.P.inertia.from_numpy(inertia)
+        self._dirty_list = self._dirty_dt = True
 
     def destroy(self):
         """Free this world's Taichi memory."""
