@@ -16,7 +16,7 @@ import taichi as ti
 
 from .. import backend
 from . import spin
-from .contact import damping_ratio_from_restitution, make_law, max_normal_stiffness
+from .contact import damping_ratio_from_restitution, law_class, make_law, max_normal_stiffness
 from .neighbors import NeighborList
 from .state import (CYLINDER, FACET, FIXED, INACTIVE, NO_ROTATION, OUT_OF_DOMAIN, PLANE,
                     VELOCITY, Particles, Walls, angular_dim)
@@ -221,7 +221,7 @@ class World:
                          f"{', '.join(m['name'] for m in self.materials) or 'none'}")
 
     def _ensure_particles(self, extra: int):
-        hist = self.dim  # history size of the law; known before the law is compiled
+        hist = law_class(self.contact_model).history_size(self.dim, self.track_energy)
         need = (self.P.n if self.P else 0) + extra
         if self.P is None:
             self.P = Particles(self.dim, max(self._capacity0, need), self.dtype, hist)
@@ -473,6 +473,12 @@ class World:
                 e_slip += es
                 e_damp += ed
             else:
+                if ti.static(self.track_energy):
+                    h = nb.hist[b, i, s]
+                    if h[self.dim] != 0.0:   # separated this step: book the dashpot's last work
+                        n = dx / ti.sqrt(d2)
+                        vn = (p.v[j] - vi).dot(n)
+                        e_damp += law.separation_dissipation(h, vn, dt)
                 nb.hist[b, i, s] = ti.Vector.zero(self.dtype, nb.hist_size)
         if ti.static(atomic):
             ti.atomic_add(p.f[i], fi)
@@ -530,6 +536,9 @@ class World:
                     e_damp += ed
                     work += Fw.dot(vw) * dt
                 elif slot >= 0:
+                    if ti.static(self.track_energy):
+                        e_damp += law.separation_dissipation(p.wall_hist[i, slot],
+                                                             (vw - v).dot(n), dt)
                     p.wall_id[i, slot] = -1
                     p.wall_hist[i, slot] = ti.Vector.zero(self.dtype, p.hist_size)
         if ti.static(self.track_energy):
@@ -675,13 +684,18 @@ class World:
                     if delta > 0.0:
                         es += law.strain_energy(p.material[i], p.material[j], ri, p.radius[j],
                                                 delta, nb.hist[b, i, s])
-                for s in range(p.wall_slots):
-                    k = p.wall_id[i, s]
-                    if k >= 0:
+                # every wall in reach, not only those with a history slot: an overlap
+                # made by set-up or by moving particles holds energy before any step
+                mask = p.near_walls[i]
+                for k in range(wl.count[None] if mask != 0 else 0):
+                    if (mask >> ti.min(k, 31)) & 1 != 0 and wl.active[k] != 0:
                         delta, n, vw = wall_contact(wl, k, xi, ri)
                         if delta > 0.0:
-                            es += law.strain_energy(p.material[i], wl.material[k], ri, 0.0, delta,
-                                                    p.wall_hist[i, s])
+                            h = ti.Vector.zero(self.dtype, p.hist_size)
+                            for s in ti.static(range(p.wall_slots)):
+                                if p.wall_id[i, s] == k:
+                                    h = p.wall_hist[i, s]
+                            es += law.strain_energy(p.material[i], wl.material[k], ri, 0.0, delta, h)
                 ti.atomic_add(self.E.now[2], es)
                 ti.atomic_add(self.E.now[3], -p.mass[i] * self.E.gravity[None].dot(xi))
 
@@ -788,7 +802,8 @@ class World:
         if self._dirty_law or self.law is None:
             if self.law is not None:
                 self.law.destroy()
-            self.law = make_law(self.contact_model, self.dim, self.dtype, self.materials)
+            self.law = make_law(self.contact_model, self.dim, self.dtype, self.materials,
+                                self.track_energy)
             self._dirty_law = False
         E = self.E
         E.gravity[None] = self.gravity
@@ -1059,7 +1074,9 @@ class World:
         if self.P is None or self.P.capacity < n:
             if self.P is not None:
                 self.P.destroy()
-            self.P = Particles(self.dim, max(self._capacity0, n), self.dtype, self.dim)
+            self.P = Particles(self.dim, max(self._capacity0, n), self.dtype,
+                               law_class(self.contact_model).history_size(self.dim,
+                                                                          self.track_energy))
         self.P.from_numpy({k: d[k] for k in keys}, n)
         for k in range(len(self.wall_specs)):
             self.W.p[k] = d["wall_p"][k]

@@ -10,11 +10,15 @@ from .linear import (LinearLaw, damping_ratio_from_restitution, max_normal_stiff
 LAWS = {"linear": LinearLaw}
 
 
-def make_law(name: str, dim: int, dtype, materials: list[dict]):
+def law_class(name: str):
     if name not in LAWS:
         raise ValueError(f"contact model {name!r} is not one of {', '.join(LAWS)}")
-    return LAWS[name](dim, dtype, pair_table(materials))
+    return LAWS[name]
 
 
-__all__ = ["LAWS", "make_law", "LinearLaw", "pair_table", "max_normal_stiffness",
+def make_law(name: str, dim: int, dtype, materials: list[dict], track_energy: bool = False):
+    return law_class(name)(dim, dtype, pair_table(materials), track_energy)
+
+
+__all__ = ["LAWS", "law_class", "make_law", "LinearLaw", "pair_table", "max_normal_stiffness",
            "damping_ratio_from_restitution", "restitution_from_damping_ratio"]

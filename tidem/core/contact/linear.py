@@ -92,9 +92,16 @@ def max_normal_stiffness(tab: np.ndarray, r_max: float) -> tuple[float, float]:
 class LinearLaw:
     name = "linear"
 
-    def __init__(self, dim: int, dtype, table: np.ndarray):
+    @staticmethod
+    def history_size(dim: int, track_energy: bool) -> int:
+        """Shear force on the owner (dim); with energy tracking also the last step's
+        dashpot force, whose work is only known once the next step's velocity is."""
+        return dim + (1 if track_energy else 0)
+
+    def __init__(self, dim: int, dtype, table: np.ndarray, track_energy: bool = False):
         self.dim, self.dtype = dim, dtype
-        self.hist_size = dim
+        self.track_energy = bool(track_energy)
+        self.hist_size = self.history_size(dim, track_energy)
         nmat = table.shape[0]
         self.nmat = nmat
         self.uses_modulus = bool(np.any(table[..., C_MODE] == MODE_MODULUS))
@@ -123,9 +130,32 @@ class LinearLaw:
         return kn, ks
 
     @ti.func
+    def shear(self, h):
+        return ti.Vector([h[k] for k in ti.static(range(self.dim))])
+
+    @ti.func
+    def pack(self, ft, fd):
+        if ti.static(self.track_energy):
+            return ti.Vector([ft[k] for k in ti.static(range(self.dim))] + [fd])
+        else:
+            return ft
+
+    @ti.func
     def swap_history(self, h):
-        """History seen from the other particle of the pair."""
-        return -h
+        """History seen from the other particle of the pair: the shear force
+        reverses, the dashpot force (a pair scalar) does not."""
+        out = -h
+        if ti.static(self.track_energy):
+            out[self.dim] = h[self.dim]
+        return out
+
+    @ti.func
+    def separation_dissipation(self, h, vn, dt):
+        """Dashpot work of a contact's last step, booked when the pair has separated."""
+        e = 0.0
+        if ti.static(self.track_energy):
+            e = 0.5 * h[self.dim] * vn * dt
+        return e
 
     @ti.func
     def force(self, mi, mj, ri, rj, m_eff, delta, n, vrel, dt, h):
@@ -144,8 +174,9 @@ class LinearLaw:
         fn_el = kn * delta
         fn = fn_el - cn * vn
         # rotate the stored shear force onto the current tangent plane, keeping its size
-        hn = h.dot(n)
-        ht = h - hn * n
+        hs = self.shear(h)
+        hn = hs.dot(n)
+        ht = hs - hn * n
         # restore |h|: sqrt(1 + hn^2/|ht|^2) to first order (the contact turns little
         # in a step); branch-free, and exact when h = 0
         ht *= 1.0 + 0.5 * hn * hn / (ht.dot(ht) + 1e-300)
@@ -158,8 +189,13 @@ class LinearLaw:
             ft = ft_trial * (cap / ti.sqrt(ft2))
             # slip work: mean shear force times the slip displacement (ft_trial - ft) / ks
             e_slip = 0.5 * (ht + ft).dot(ft_trial - ft) / ks
-        e_damp = cn * vn * vn * dt
-        return -fn * n + ft, ft, e_slip, e_damp
+        # leapfrog: the kinetic energy changes by F(k) . (v(k-1/2) + v(k+1/2))/2 dt, so
+        # the dashpot force of step k is booked half now and half at the next step,
+        # from the stored force (second order; cn vn^2 dt alone is first order)
+        e_damp = 0.0
+        if ti.static(self.track_energy):
+            e_damp = 0.5 * (cn * vn * vn + h[self.dim] * vn) * dt
+        return -fn * n + ft, self.pack(ft, cn * vn), e_slip, e_damp
 
     @ti.func
     def strain_energy(self, mi, mj, ri, rj, delta, h):
@@ -168,4 +204,5 @@ class LinearLaw:
         ks = prm[C_KS]
         if ti.static(self.uses_modulus):
             kn, ks = self._stiffness_any(prm, ri, rj)
-        return 0.5 * kn * delta * delta + 0.5 * h.dot(h) / ks
+        hs = self.shear(h)
+        return 0.5 * kn * delta * delta + 0.5 * hs.dot(hs) / ks
