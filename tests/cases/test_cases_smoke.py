@@ -216,3 +216,27 @@ def test_info_bench_and_python_dash_m(capsys):
     done = subprocess.run([sys.executable, "-m", "tidem", "validate", "settle_2d", "--smoke"],
                           capture_output=True, text=True, check=False)
     assert done.returncode == 0 and done.stdout.startswith("ok: settle_2d (2D, random_box with 300 ")
+
+
+def test_negative_radius_is_a_one_line_error_naming_the_key(capsys):
+    code, _, stderr = run(["validate", "settle_2d", "--set", "particles.generator.psd.rmin=-0.001"],
+                          capsys)
+    assert code == 2 and stderr.count("\n") == 1
+    assert "particles.generator.psd.rmin" in stderr and "out of range" in stderr
+
+
+def test_time_step_above_the_critical_one_is_refused_on_one_line(tmp_path, capsys):
+    code, _, stderr = run(["run", "settle_2d", "--smoke", "--out", str(tmp_path),
+                           "--set", "engine.dt=0.01"], capsys)
+    assert code in (2, 3) and stderr.count("\n") == 1
+    assert "engine.dt = 0.01 s exceeds the critical time step" in stderr
+
+
+def test_negative_radius_from_python_names_the_particle():
+    import tidem
+
+    w = tidem.World(dim=2, domain=((0, 0), (1, 1)))
+    w.add_material("sand", density=2650, kn=1e5)
+    with pytest.raises(ValueError, match=r"^particle 1: radius must be > 0, got -0.001$"):
+        w.add_particles([[0.1, 0.1], [0.2, 0.2]], [0.01, -0.001])
+    w.destroy()
