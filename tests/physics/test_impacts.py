@@ -235,6 +235,16 @@ def bench(request):
     b.w.destroy()
 
 
+def check_duration_and_restitution(label, tc, tc_expected, e, zeta):
+    """Contact duration and restitution within 1 % of the linear spring-dashpot closed
+    forms; e = exp(-zeta pi / sqrt(1 - zeta^2)): 1 for zeta = 0, 0.5 for the damped one."""
+    e_expected = math.exp(-zeta * math.pi / math.sqrt(1 - zeta * zeta))
+    report(label, tc=tc, tc_expected=tc_expected, tc_rel_err=rel(tc, tc_expected), e=e,
+           e_expected=e_expected, e_rel_err=rel(e, e_expected))
+    assert rel(tc, tc_expected) < 0.01
+    assert rel(e, e_expected) < 0.01
+
+
 @pytest.mark.parametrize("kind", ["elastic", "damped"])
 def test_pair_normal_impact(bench, kind):
     """Check 1: two equal particles, head on, friction 0."""
@@ -247,13 +257,8 @@ def test_pair_normal_impact(bench, kind):
     vrel_in = 2 * V
     vrel_out = (bench.v[-1, j] - bench.v[-1, i])[0]       # separating: > 0
     e = vrel_out / vrel_in
-    # e = exp(-zeta pi / sqrt(1 - zeta^2)): 1 for zeta = 0, 0.5 for the damped material
-    e_expected = math.exp(-zeta * math.pi / math.sqrt(1 - zeta * zeta))
-    report(f"impact pair {kind} dim={bench.dim}", tc=t_out - t_in, tc_expected=tc_expected,
-           tc_rel_err=rel(t_out - t_in, tc_expected), e=e, e_expected=e_expected,
-           e_rel_err=rel(e, e_expected))
-    assert rel(t_out - t_in, tc_expected) < 0.01
-    assert rel(e, e_expected) < 0.01
+    check_duration_and_restitution(f"impact pair {kind} dim={bench.dim}", t_out - t_in,
+                                   tc_expected, e, zeta)
     # momentum of the pair: equal and opposite contact forces
     p = bench.m * (bench.v[-1, i] + bench.v[-1, j])
     assert np.all(np.abs(p) < 1e-12 * bench.m * V)
@@ -269,12 +274,8 @@ def test_wall_normal_impact(bench, kind):
     (i,) = bench.ids[name]
     n = bench.walls[kind][1]
     e = (bench.v[-1, i] @ n) / V
-    e_expected = math.exp(-zeta * math.pi / math.sqrt(1 - zeta * zeta))
-    report(f"impact wall {kind} dim={bench.dim}", tc=t_out - t_in, tc_expected=tc_expected,
-           tc_rel_err=rel(t_out - t_in, tc_expected), e=e, e_expected=e_expected,
-           e_rel_err=rel(e, e_expected))
-    assert rel(t_out - t_in, tc_expected) < 0.01
-    assert rel(e, e_expected) < 0.01
+    check_duration_and_restitution(f"impact wall {kind} dim={bench.dim}", t_out - t_in,
+                                   tc_expected, e, zeta)
 
 
 def _impulses(bench, name, wall):
