@@ -49,6 +49,39 @@ def wall_contact(wl: ti.template(), w, x, r):
     return delta, n, vw
 
 
+def wall_contact_np(spec: dict, x: np.ndarray, r: np.ndarray):
+    """numpy twin of :func:`wall_contact` for one wall over many particles:
+    overlap, unit normal from centre to wall, contact point (for analysis)."""
+    p = np.asarray(spec["point"], float)
+    rel = x - p
+    if spec["kind"] == "plane":
+        nw = np.asarray(spec["normal"], float)
+        dist = rel @ nw
+        n = np.broadcast_to(-nw, x.shape).copy()
+        delta = r - dist
+    elif spec["kind"] == "facet":
+        c = np.broadcast_to(p, x.shape).copy()
+        for key in ("e1", "e2"):
+            if key in spec and np.any(spec[key]):
+                e = np.asarray(spec[key], float)
+                c += np.clip(rel @ e / (e @ e), 0.0, 1.0)[:, None] * e
+        dvec = c - x
+        dist = np.linalg.norm(dvec, axis=1)
+        n = dvec / np.maximum(dist, 1e-300)[:, None]
+        delta = np.where(dist > 0, r - dist, -1.0)
+    else:   # cylinder
+        axis = np.asarray(spec["normal"], float)
+        axial = rel @ axis
+        radial = rel - axial[:, None] * axis
+        rho = np.linalg.norm(radial, axis=1)
+        n = radial / np.maximum(rho, 1e-300)[:, None]
+        h = spec.get("half_height", 0.0)
+        ok = (rho > 0) & ((h <= 0) | (np.abs(axial) <= h))
+        delta = np.where(ok, r + rho - spec["radius"], -1.0)
+    point = x + (r - 0.5 * np.maximum(delta, 0.0))[:, None] * n
+    return delta, n, point
+
+
 def unit(v) -> np.ndarray:
     v = np.asarray(v, float)
     nv = np.linalg.norm(v)

@@ -1033,6 +1033,92 @@ class World:
         return {"i": pairs[sel, 0], "j": pairs[sel, 1], "overlap": ov[sel],
                 "normal": d[sel] / dist[sel, None]}
 
+    def contact_forces(self, walls: bool = True) -> dict:
+        """Contact forces now, from the stored contact state (elastic normal force
+        plus the shear spring; dashpots left out, as for a quasi-static stress).
+
+        Pairs: ids ``i``, ``j``, ``normal`` (unit, i to j), ``branch`` (x_j - x_i),
+        ``point`` (contact point), ``force`` (exerted by i on j, so compression
+        gives ``force . normal > 0``).  With ``walls``, the particle-wall contacts:
+        ``wall_particle``, ``wall``, ``wall_normal`` (particle to wall),
+        ``wall_point``, ``wall_force`` (exerted by the particle on the wall)."""
+        self._prepare()
+        from .contact import pair_table
+        from .walls import wall_contact_np
+
+        n = self.n
+        x = self.P.x.to_numpy()[:n]
+        r = self.P.radius.to_numpy()[:n]
+        mat = self.P.material.to_numpy()[:n]
+        pid = self._pid()
+        nb = self.N.export()
+        cnt = np.minimum(nb["cnt"][:n], self.N.slots)
+        own = np.repeat(np.arange(n), cnt)
+        sl = np.concatenate([np.arange(c) for c in cnt]) if n else np.zeros(0, int)
+        oth = nb["nbr"][own, sl].astype(np.int64)
+        h = nb["hist"][own, sl]
+        d = x[oth] - x[own]
+        dist = np.linalg.norm(d, axis=1)
+        delta = r[own] + r[oth] - dist
+        sel = delta > 0
+        own, oth, h, d, dist, delta = own[sel], oth[sel], h[sel], d[sel], dist[sel], delta[sel]
+        nrm = d / dist[:, None]
+        tab = pair_table(self.materials)
+        cls = law_class(self.contact_model)
+        f_own = cls.stored_force_np(tab, mat[own], mat[oth], r[own], r[oth], delta, nrm, h)
+        out = {"i": pid[own], "j": pid[oth], "normal": nrm, "branch": d,
+               "point": x[own] + (r[own] - 0.5 * delta)[:, None] * nrm, "force": -f_own,
+               "overlap": delta}
+        if walls:
+            wid = self.P.wall_id.to_numpy()[:n]
+            wh = self.P.wall_hist.to_numpy()[:n]
+            ps, ss = np.nonzero(wid >= 0)
+            keep = {"wall_particle": [], "wall": [], "wall_normal": [], "wall_point": [],
+                    "wall_force": []}
+            for k, spec in enumerate(self.wall_specs):
+                s_k = wid[ps, ss] == k
+                if not np.any(s_k):
+                    continue
+                pk, sk = ps[s_k], ss[s_k]
+                spec_now = dict(spec, point=self.W.p[k].to_numpy(), radius=float(self.W.radius[k]))
+                dl, nw, pt = wall_contact_np(spec_now, x[pk], r[pk])
+                on = dl > 0
+                fp = cls.stored_force_np(tab, mat[pk[on]], np.full(on.sum(), spec["material"]),
+                                         r[pk[on]], np.zeros(on.sum()), dl[on], nw[on],
+                                         wh[pk[on], sk[on]])
+                keep["wall_particle"].append(pid[pk[on]])
+                keep["wall"].append(np.full(on.sum(), k))
+                keep["wall_normal"].append(nw[on])
+                keep["wall_point"].append(pt[on])
+                keep["wall_force"].append(-fp)
+            for key, parts in keep.items():
+                width = () if key in ("wall_particle", "wall") else (self.dim,)
+                out[key] = np.concatenate(parts) if parts else np.zeros((0,) + width)
+        return out
+
+    def set_material(self, material, **props):
+        """Change a material's properties between runs (e.g. friction off during
+        sample preparation, restored after); the compiled kernels are kept."""
+        k = self.material_id(material)
+        cur = {key: val for key, val in self.materials[k].items() if key != "damping_ratio"}
+        cur["damping_ratio"] = self.materials[k]["damping_ratio"]
+        if "restitution" in props:
+            props["damping_ratio"] = damping_ratio_from_restitution(props.pop("restitution"))
+        unknown = set(props) - set(cur)
+        if unknown:
+            raise ValueError(f"material {cur['name']!r}: unknown properties {sorted(unknown)}")
+        cur.update(props)
+        self.materials[k] = Material(**cur).resolved()
+        self._dirty_dt = True
+        if self.law is not None and not self._dirty_law:
+            from .contact import pair_table
+
+            tab = pair_table(self.materials)
+            if getattr(self.law, "uses_modulus", False) == bool(np.any(tab[..., 0] == 1)):
+                self.law.update_table(tab)
+                return
+        self._dirty_law = True
+
     def coordination_number(self) -> float:
         c = self.contacts()
         return 2.0 * len(c["i"]) / max(1, self.n)

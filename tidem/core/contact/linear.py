@@ -88,6 +88,20 @@ def max_normal_stiffness(tab: np.ndarray, r_max: float) -> tuple[float, float]:
     return float(kn.max()), float(ks.max())
 
 
+def contact_stiffness_np(tab: np.ndarray, mi, mj, ri, rj):
+    """Per-contact kn, ks (numpy, vectorised) as the kernels compute them; rj = 0
+    for a wall."""
+    prm = tab[mi, mj]
+    kn, ks = prm[..., C_KN].copy(), prm[..., C_KS].copy()
+    mod = prm[..., C_MODE] == MODE_MODULUS
+    if np.any(mod):
+        rmin = np.where(rj > 0.0, np.minimum(ri, rj), ri)
+        kmod = math.pi * rmin * rmin * prm[..., C_KN] / (ri + rj)
+        kn = np.where(mod, kmod, kn)
+        ks = np.where(mod, kmod / np.maximum(prm[..., C_KS], 1e-300), ks)
+    return kn, ks
+
+
 @ti.data_oriented
 class LinearLaw:
     name = "linear"
@@ -97,6 +111,21 @@ class LinearLaw:
         """Shear force on the owner (dim); with energy tracking also the last step's
         dashpot force, whose work is only known once the next step's velocity is."""
         return dim + (1 if track_energy else 0)
+
+    @staticmethod
+    def stored_force_np(tab, mi, mj, ri, rj, delta, n, h):
+        """Elastic contact force on the owner particle from the stored state
+        (numpy, for analysis such as the Love-Weber stress; no dashpot part)."""
+        dim = n.shape[-1]
+        kn, _ = contact_stiffness_np(tab, mi, mj, ri, rj)
+        return -(kn * delta)[..., None] * n + h[..., :dim]
+
+    def update_table(self, table: np.ndarray):
+        """New per-pair parameters without recompiling (e.g. friction switched
+        off during sample preparation)."""
+        if table.shape[:2] != (self.nmat, self.nmat):
+            raise ValueError("the number of materials changed; the law must be rebuilt")
+        self.table.from_numpy(table)
 
     def __init__(self, dim: int, dtype, table: np.ndarray, track_energy: bool = False):
         self.dim, self.dtype = dim, dtype
