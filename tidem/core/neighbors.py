@@ -196,6 +196,8 @@ class NeighborList:
                     e[0][k] = self.nbr[nb, k, e[3]]
                 else:
                     e[0][k, e[2]] = self.nbr[nb, k, e[3]]
+        for k in range(n):
+            p.slot_of[p.pid[k]] = k
 
     @ti.func
     def list_body(self, p: ti.template(), law: ti.template(), wl: ti.template()):

@@ -52,11 +52,14 @@ class Particles:
         self.material, self.flags, self.group = (ti.field(ti.i32) for _ in range(3))
         self.pid = ti.field(ti.i32)   # user-facing particle id; slots are reordered by cell
         self.near_walls = ti.field(ti.i32)   # bit k: wall k within reach at the last build
+        # inverse of pid: the current slot of particle id k (bonds and clumps refer
+        # to particles by id; the rebuild permutes slots and refreshes this map)
+        self.slot_of = ti.field(ti.i32)
         # Interleave what the pair loop gathers from a partner together (one or two
         # cache lines per partner instead of one per field); the rest stays apart.
         groups = ((self.x, self.radius), (self.v, self.w, self.mass, self.material),
                   (self.f, self.t), (self.x0,), (self.q,), (self.inertia,), (self.flags,),
-                  (self.group,), (self.pid,), (self.near_walls,))
+                  (self.group,), (self.pid,), (self.near_walls,), (self.slot_of,))
         for grp in groups:
             fb.dense(ti.i, self.capacity).place(*grp)
         # particle-wall contact history: a few slots keyed by wall id (-1 = free)
@@ -114,6 +117,14 @@ class Particles:
             field.from_numpy(full)
             del full
         self.count[None] = n
+        self.refresh_slot_of()
+
+    def refresh_slot_of(self):
+        n = self.n
+        pid = self.pid.to_numpy()[:n]
+        full = self.slot_of.to_numpy()
+        full[pid] = np.arange(n, dtype=full.dtype)
+        self.slot_of.from_numpy(full)
 
 
 @ti.data_oriented
