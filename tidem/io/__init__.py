@@ -1,6 +1,6 @@
 """Input/output for tidem: case files, histories, snapshots, VTK, checkpoints.
 
-Pure numpy / Pillow / PyYAML (matplotlib only for ``plot_xy``); nothing here
+Pure numpy / Pillow / PyYAML (matplotlib only for the ``plot_*`` functions); nothing here
 needs the compute backend, so case checking and post-processing stay fast.
 """
 
@@ -11,7 +11,10 @@ from .checkpoint import (
     prune_checkpoints, save_checkpoint, write_checkpoint,
 )
 from .history import HistoryWriter, read_history
-from .plots import plot_xy
+from .plots import (
+    plot_hysteresis, plot_mohr_circles, plot_oedometer, plot_plastic_strain, plot_stress_ratio,
+    plot_triaxial, plot_xy,
+)
 from .progress import NullProgress, progress
 from .schema import (
     REQUIRED, Any, CaseError, ListOf, OneOf, Open, Param, Section, Union, Vector,
@@ -26,7 +29,8 @@ __all__ = [
     "save_checkpoint", "load_checkpoint", "write_checkpoint", "checkpoint_path",
     "list_checkpoints", "latest_checkpoint", "prune_checkpoints",
     "HistoryWriter", "read_history",
-    "plot_xy",
+    "plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
+    "plot_plastic_strain", "plot_mohr_circles",
     "progress", "NullProgress",
     "REQUIRED", "Any", "CaseError", "ListOf", "OneOf", "Open", "Param", "Section", "Union", "Vector",
     "validate", "schema_docs", "set_by_path", "apply_overrides", "deep_merge", "parse_override",
