@@ -106,6 +106,76 @@ class Engine:
             self._tree = None
 
 
+# ==================================================================== servo-controlled walls
+SERVO_OFF, SERVO_MEASURE, SERVO_CONTROL = 0, 1, 2
+SERVO_WALLS = 32          # walls are masked in 32 bits (near_walls)
+
+
+@ti.data_oriented
+class ServoBlock:
+    """Servo control of walls inside the step kernel (seed 001 eq. 9-14).
+
+    Per wall: ``mode`` (off, measure, control), ``group`` (walls of one group move
+    together), ``target`` force F_t = sigma_target A (refreshed from Python as A
+    changes), ``gain`` alpha / kn_wall, ``cap`` (largest speed).  Each step the
+    normal force F the particles exert on a measured wall is summed; a controlled
+    wall then moves outwards at u = gain (F - F_t) / (Nc dt) (eq. 9 with G of
+    eq. 14 written for forces), over its group's sums, |u| <= cap.  F is summed in
+    fixed point: int64 atomics are exact, so the sum does not depend on the order
+    of the particles and the CPU run stays deterministic although it moves walls."""
+
+    def __init__(self, dtype):
+        self.dtype = dtype
+        fb = ti.FieldsBuilder()
+        self.mode, self.group, self.contacts = (ti.field(ti.i32) for _ in range(3))
+        self.target, self.gain, self.cap, self.quantum, self.force = (ti.field(dtype)
+                                                                      for _ in range(5))
+        self.sum = ti.field(ti.i64)
+        fb.dense(ti.i, SERVO_WALLS).place(self.mode, self.group, self.contacts, self.target,
+                                          self.gain, self.cap, self.quantum, self.force, self.sum)
+        self._tree = fb.finalize()
+        self.quantum.fill(1.0)
+
+    def destroy(self):
+        if self._tree is not None:
+            self._tree.destroy()
+            self._tree = None
+
+    @ti.func
+    def accumulate(self, k, fn):
+        if k < SERVO_WALLS:
+            if self.mode[k] != SERVO_OFF:
+                ti.atomic_add(self.sum[k], ti.cast(ti.floor(fn / self.quantum[k] + 0.5), ti.i64))
+
+    @ti.func
+    def control_body(self, wl: ti.template(), par, dt):
+        ti.loop_config(serialize=True)
+        for k in range(ti.min(wl.count[None], SERVO_WALLS)):
+            if self.mode[k] != SERVO_OFF:
+                self.force[k] = ti.cast(self.sum[k], self.dtype) * self.quantum[k]
+                self.contacts[k] = wl.contacts[par, k]
+                self.sum[k] = ti.i64(0)
+        ti.loop_config(serialize=True)
+        for k in range(ti.min(wl.count[None], SERVO_WALLS)):
+            if self.mode[k] == SERVO_CONTROL:
+                f = 0.0
+                target = 0.0
+                nc = 0
+                for j in range(ti.min(wl.count[None], SERVO_WALLS)):
+                    if self.mode[j] != SERVO_OFF and self.group[j] == self.group[k]:
+                        f += self.force[j]
+                        target += self.target[j]
+                        nc += self.contacts[j]
+                u = self.gain[k] * (f - target) / (ti.max(nc, 1) * dt)
+                u = ti.min(self.cap[k], ti.max(-self.cap[k], u))
+                if wl.kind[k] == CYLINDER:
+                    wl.radial_vel[k] = u
+                else:   # the normal points into the specimen: outwards is -n
+                    nk = wl.n[k]
+                    v = wl.vel[k]
+                    wl.vel[k] = v - (v.dot(nk) + u) * nk
+
+
 @ti.func
 def not_finite(a):
     """NaN or inf, tested on the bits: fast-math lets the compiler assume floats
@@ -199,6 +269,10 @@ class World:
         self._dirty_dt = True
         self.n_out_reported = 0
         self._wall_travel = 0.0
+        self.S = None              # servo block of the walls (enable_servo)
+        self.servo_compiled = False
+        self._servo_caps = {}      # wall -> speed cap, while its servo moves it
+        self._servo_modes = {}     # wall -> servo mode (a copy of S.mode)
 
     # ================================================================ model set-up
     def add_material(self, name: str, density: float, **props) -> int:
@@ -389,6 +463,14 @@ class World:
             s["radial_velocity"] = float(radial_velocity)
             self.W.radial_vel[wall] = float(radial_velocity)
 
+    def set_wall_material(self, wall: int, material):
+        """Give a wall another (defined) material, e.g. a soft membrane; no recompile."""
+        if not 0 <= wall < len(self.wall_specs):
+            raise ValueError(f"wall {wall} does not exist")
+        self.wall_specs[wall]["material"] = self.material_id(material)
+        self.W.material[wall] = self.wall_specs[wall]["material"]
+        self._dirty_dt = True
+
     def wall_names(self) -> list:
         return [s.get("name") or f"wall{k}" for k, s in enumerate(self.wall_specs)]
 
@@ -532,6 +614,8 @@ class World:
                     T += cross_rf(rc * n, Fw)
                     ti.atomic_add(wl.force[par, k], -Fw)
                     ti.atomic_add(wl.contacts[par, k], 1)
+                    if ti.static(self.servo_compiled):
+                        self.S.accumulate(k, -Fw.dot(n))
                     e_slip += es
                     e_damp += ed
                     work += Fw.dot(vw) * dt
@@ -640,6 +724,8 @@ class World:
                 self._pair_forces(p, nb, law, i, b, dt, True)
         for i in range(p.count[None]):
             self._integrate(p, wl, law, i, par, dt)
+        if ti.static(self.servo_compiled):
+            self.S.control_body(wl, par, dt)
         ti.loop_config(serialize=True)
         for k in range(wl.count[None]):
             wl.p[k] = wl.p[k] + wl.vel[k] * dt
@@ -705,7 +791,7 @@ class World:
         Launching a kernel with data-oriented template arguments costs a walk over
         their attributes on every call (~0.3 ms); closures over the containers cost
         nothing, and are recompiled only when a container is replaced."""
-        key = (id(self.P), id(self.N), id(self.W), id(self.law))
+        key = (id(self.P), id(self.N), id(self.W), id(self.law), id(self.S))
         if getattr(self, "_kernel_key", None) == key:
             return self._kernel_cache
         world, P, N, W, L = self, self.P, self.N, self.W, self.law
@@ -885,8 +971,10 @@ class World:
                     cb.next_step = self.step_count + cb.every
 
     def _max_wall_speed(self) -> float:
+        # a servo sets its wall's speed inside the step: bound it by the servo's cap
         return max((float(np.linalg.norm(s["velocity"])) + abs(s.get("radial_velocity", 0.0))
-                    for s in self.wall_specs), default=0.0)
+                    + self._servo_caps.get(k, 0.0) for k, s in enumerate(self.wall_specs)),
+                   default=0.0)
 
     def _check_guards(self, status):
         bad = int(status[2])
@@ -1215,9 +1303,84 @@ class World:
         self.P.inertia.from_numpy(inertia)
         self._dirty_list = self._dirty_dt = True
 
+    # ================================================================ servo-controlled walls
+    def enable_servo(self):
+        """Compile the servo block into the step (once; before the first run avoids
+        a second compilation).  See :class:`ServoBlock` and :meth:`set_servo`."""
+        if self.S is None:
+            self.S = ServoBlock(self.dtype)
+            self.S.group.from_numpy(np.arange(SERVO_WALLS, dtype=np.int32))
+            self.servo_compiled = True
+
+    def set_servo(self, wall: int, mode: str | None = None, target_force: float | None = None,
+                  gain: float | None = None, cap: float | None = None, group: int | None = None,
+                  quantum: float | None = None):
+        """Servo of one wall; only what is given changes.  ``mode`` off | measure |
+        control; ``target_force`` [N] (normal, compression positive), ``gain``
+        alpha / kn_wall [m/N], ``cap`` [m/s], ``group`` (walls of one group move by
+        their summed force), ``quantum`` [N] (resolution of the force sum).  Leaving
+        control restores the velocity of the wall's last :meth:`set_wall_velocity`."""
+        self.enable_servo()
+        if not 0 <= wall < min(len(self.wall_specs), SERVO_WALLS):
+            raise ValueError(f"servo: wall {wall} does not exist (or is beyond wall {SERVO_WALLS - 1})")
+        modes = {"off": SERVO_OFF, "measure": SERVO_MEASURE, "control": SERVO_CONTROL}
+        if mode is not None and mode not in modes:
+            raise ValueError(f"servo mode {mode!r} is not one of {', '.join(modes)}")
+        if mode == "control" and self.wall_specs[wall]["kind"] != "cylinder" and \
+                not np.any(self.wall_specs[wall].get("normal", 0.0)):
+            raise ValueError(f"servo: wall {wall} has no normal to move along")
+        for name, val in (("gain", gain), ("cap", cap), ("quantum", quantum)):
+            if val is not None and not val > 0:
+                raise ValueError(f"servo: wall {wall}: {name} must be > 0, got {val}")
+        S = self.S
+        for fld, val in ((S.target, target_force), (S.gain, gain), (S.cap, cap),
+                         (S.quantum, quantum), (S.group, group)):
+            if val is not None:
+                fld[wall] = val
+        if cap is not None and wall in self._servo_caps:
+            self._servo_caps[wall] = float(cap)
+        if mode is None or self._servo_modes.get(wall, "off") == mode:
+            return
+        S.mode[wall] = modes[mode]
+        self._servo_modes[wall] = mode
+        if mode == "control":
+            self._servo_caps[wall] = float(S.cap[wall])
+        elif self._servo_caps.pop(wall, None) is not None:
+            s = self.wall_specs[wall]
+            self.set_wall_velocity(wall, s["velocity"], s.get("radial_velocity", 0.0))
+
+    def wall_radii(self) -> np.ndarray:
+        """Current radius of each wall (cylinders; 0 for the others)."""
+        return self.W.radius.to_numpy()[: len(self.wall_specs)]
+
+    def move_wall(self, wall: int, point=None, radius=None):
+        """Place a wall (its reference point, or a cylinder's radius), e.g. when a
+        specimen is contracted during preparation."""
+        s = self.wall_specs[wall]
+        if point is not None:
+            s["point"] = np.asarray(point, float).reshape(self.dim)
+            self.W.p[wall] = s["point"]
+        if radius is not None:
+            if not radius > 0:
+                raise ValueError(f"wall {wall}: radius must be > 0, got {radius}")
+            s["radius"] = float(radius)
+            self.W.radius[wall] = float(radius)
+        self._dirty_list = True
+
+    def servo_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Normal force [N] on each measured wall in the last step and its contact
+        count (order-independent sums; zero for walls not measured)."""
+        nw = min(len(self.wall_specs), SERVO_WALLS)
+        if self.S is None:
+            return np.zeros(nw), np.zeros(nw, int)
+        on = np.array([self._servo_modes.get(k, "off") != "off" for k in range(nw)], bool)
+        return (np.where(on, self.S.force.to_numpy()[:nw], 0.0),
+                np.where(on, self.S.contacts.to_numpy()[:nw], 0))
+
     def destroy(self):
         """Free this world's Taichi memory."""
-        for obj in (self.P, self.W, self.N, self.law, self.E):
+        for obj in (self.P, self.W, self.N, self.law, self.E, self.S):
             if obj is not None:
                 obj.destroy()
-        self.P = self.W = self.N = self.law = None
+        self.P = self.W = self.N = self.law = self.S = None
+        self.servo_compiled = False

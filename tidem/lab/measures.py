@@ -1,0 +1,168 @@
+"""What a lab test measures: stresses, strains, packing state, fabric.
+
+Sign convention of geomechanics: compression and contraction are positive.
+2D quantities are per unit thickness (disks are unit-thickness cylinders), so a
+2D "volume" is an area and a 2D "area" is a length.
+
+Pure numpy functions of arrays, plus :func:`packing_state`, which reads a World
+once (``World.contact_forces``) and returns every packing measure together.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..generate.packing import void_ratio as _void_ratio
+from ..generate.psd import particle_volume
+
+
+# ------------------------------------------------------------------ strains
+def engineering_strain(length, length0):
+    """(L0 - L) / L0, compression positive."""
+    return (np.asarray(length0, float) - np.asarray(length, float)) / np.asarray(length0, float)
+
+
+def midpoint_strain(length, length0):
+    """(L0 - L) / ((L0 + L) / 2): seed 001 eq. 6 (eq. 7 with the height, eq. 8 with
+    the radius), sign turned to compression positive."""
+    L, L0 = np.asarray(length, float), np.asarray(length0, float)
+    return (L0 - L) / (0.5 * (L0 + L))
+
+
+def volumetric_strain(volume, volume0):
+    """(V0 - V) / V0, contraction positive."""
+    return (float(volume0) - float(volume)) / float(volume0)
+
+
+# ------------------------------------------------------------------ stresses
+def wall_stress(force, area):
+    """sigma = F / A_eff (seed 001 eq. 5), F the summed normal force of the
+    particles on the wall (eq. 4)."""
+    return np.asarray(force, float) / np.asarray(area, float)
+
+
+def love_weber_stress(cf: dict, volume: float, dim: int, walls: bool = True) -> np.ndarray:
+    """Average stress of the particles, sigma_ij = (1/V) sum_c f_i l_j (Love-Weber;
+    Christoffersen et al. 1981), symmetric part, compression positive.
+
+    ``cf`` is ``World.contact_forces()``: each particle-particle contact adds its
+    force (i on j) times the branch vector (i to j).  With ``walls`` every
+    particle-wall contact adds the wall's force on the particle times the vector
+    from the centre to the contact point; the sum is then the average stress of
+    the whole assembly inside the walls, which in equilibrium equals the stress
+    the walls apply.  Without them the boundary layer (half a particle at each
+    wall) is missing and the stress is low by about d / L."""
+    s = np.einsum("ci,cj->ij", cf["force"], cf["branch"]) if len(cf["force"]) else np.zeros((dim, dim))
+    if walls and len(cf.get("wall_force", ())):
+        # a wall contact as a pair whose partner sits at the contact point: the force
+        # the particle exerts on the wall times the vector from the centre to that point
+        if "wall_centre" not in cf:
+            raise ValueError("love_weber_stress: cf needs 'wall_centre' (the centres of the "
+                             "particles touching walls), as packing_state adds it")
+        s = s + np.einsum("ci,cj->ij", cf["wall_force"], cf["wall_point"] - cf["wall_centre"])
+    s = s / float(volume)
+    return 0.5 * (s + s.T)
+
+
+def principal_stresses(sigma: np.ndarray) -> np.ndarray:
+    """Eigenvalues, largest first."""
+    return np.sort(np.linalg.eigvalsh(0.5 * (sigma + sigma.T)))[::-1]
+
+
+def mean_stress(sigma1: float, sigma3: float, dim: int, sigma2: float | None = None) -> float:
+    """p: (s1 + s3) / 2 in 2D, (s1 + s2 + s3) / 3 in 3D (s2 = s3 by default)."""
+    if dim == 2:
+        return 0.5 * (sigma1 + sigma3)
+    return (sigma1 + (sigma3 if sigma2 is None else sigma2) + sigma3) / 3.0
+
+
+def inertial_number(strain_rate: float, d_mean: float, density: float, p: float) -> float:
+    """I = strain rate * d * sqrt(rho / p) (seed 003 §2.3; quasi-static if I << 1e-3)."""
+    if not p > 0:
+        return math.inf if strain_rate else 0.0
+    return abs(strain_rate) * d_mean * math.sqrt(density / p)
+
+
+# ------------------------------------------------------------------ packing
+def contact_counts(cf: dict, n: int, walls: bool = False) -> np.ndarray:
+    """Contacts of each particle (by id): particle-particle, plus walls if asked."""
+    c = np.bincount(np.concatenate([cf["i"], cf["j"]]).astype(np.int64), minlength=n)[:n]
+    if walls and "wall_particle" in cf:
+        c = c + np.bincount(np.asarray(cf["wall_particle"], np.int64), minlength=n)[:n]
+    return c
+
+
+def coordination_number(counts) -> float:
+    """CN = 2 C / Np."""
+    counts = np.asarray(counts)
+    return float(counts.sum()) / max(1, counts.size)
+
+
+def effective_coordination_number(counts) -> float:
+    """CN_eff = (2C - N1) / (Np - N1 - N0) (seed 003 eq. 9): rattlers (fewer than
+    2 contacts) carry no stress; N0, N1 count particles with 0 and 1 contacts."""
+    counts = np.asarray(counts)
+    n0, n1 = int(np.sum(counts == 0)), int(np.sum(counts == 1))
+    active = counts.size - n0 - n1
+    return float(counts.sum() - n1) / active if active > 0 else 0.0
+
+
+def porosity(radii, volume: float, dim: int) -> float:
+    """n = 1 - V_s / V."""
+    return 1.0 - float(particle_volume(radii, dim).sum()) / float(volume)
+
+
+def effective_porosity(radii, counts, volume: float, dim: int) -> float:
+    """n_eff = 1 - (V_s - V_f) / V (seed 003 eq. 10, as a fraction), V_f the
+    volume of the rattlers (particles with fewer than 2 contacts)."""
+    v = particle_volume(radii, dim)
+    vf = float(v[np.asarray(counts) < 2].sum())
+    return 1.0 - (float(v.sum()) - vf) / float(volume)
+
+
+def void_ratio(porosity_value: float) -> float:
+    """e = n / (1 - n)."""
+    return _void_ratio(porosity_value)
+
+
+def fabric_tensor(normals) -> np.ndarray:
+    """phi_ij = <n_i n_j> over contacts (Satake 1982); trace 1."""
+    n = np.asarray(normals, float)
+    if len(n) == 0:
+        return np.zeros((n.shape[1] if n.ndim == 2 else 2,) * 2)
+    return np.einsum("ci,cj->ij", n, n) / len(n)
+
+
+def fabric_anisotropy(phi: np.ndarray) -> float:
+    """2D: a = 2 (phi_1 - phi_2), the anisotropy of E(theta) = (1 + a cos 2(theta -
+    theta_a)) / 2 pi (Rothenburg & Bathurst 1989).  3D: phi_1 - phi_3, the spread
+    of the principal fabric values."""
+    ev = np.sort(np.linalg.eigvalsh(phi))[::-1]
+    return 2.0 * (ev[0] - ev[-1]) if len(ev) == 2 else float(ev[0] - ev[-1])
+
+
+# ------------------------------------------------------------------ all at once
+def packing_state(world, volume: float, cf: dict | None = None) -> dict:
+    """Every packing measure of a World inside ``volume`` (the specimen's):
+    coordination (CN, CN_eff), porosity (n, n_eff, e), fabric, the Love-Weber
+    stress (complete, and from internal contacts only), from one read of the
+    contact forces."""
+    dim = world.dim
+    cf = world.contact_forces() if cf is None else cf
+    if "wall_centre" not in cf and "wall_particle" in cf:
+        x = world.positions
+        cf["wall_centre"] = x[np.asarray(cf["wall_particle"], np.int64)] if len(cf["wall_particle"]) \
+            else np.zeros((0, dim))
+    r = world.radii
+    counts = contact_counts(cf, world.n)
+    n = porosity(r, volume, dim)
+    phi = fabric_tensor(cf["normal"]) if len(cf["normal"]) else np.zeros((dim, dim))
+    return {"contacts": int(len(cf["i"])), "CN": coordination_number(counts),
+            "CN_eff": effective_coordination_number(counts), "porosity": n,
+            "void_ratio": void_ratio(n), "porosity_eff": effective_porosity(r, counts, volume, dim),
+            "fabric": phi, "fabric_anisotropy": fabric_anisotropy(phi) if len(cf["normal"]) else 0.0,
+            "love_weber": love_weber_stress(cf, volume, dim, walls=True),
+            "love_weber_internal": love_weber_stress(cf, volume, dim, walls=False),
+            "counts": counts}
