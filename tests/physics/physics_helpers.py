@@ -59,7 +59,7 @@ SETTLE_TIME = 0.8                    # s of deposition
 SETTLE_DET_CHUNKS = 4                # chunks compared by the determinism checks
 SETTLE_LOCAL_DAMPING = 0.3
 ENERGY_TERMS = ("kinetic", "strain", "potential", "friction", "dashpot", "local_damping",
-                "viscous_damping")
+                "viscous_damping", "rolling_friction", "bond_break")
 
 
 def total_energy(e: dict) -> float:
@@ -67,11 +67,13 @@ def total_energy(e: dict) -> float:
     return sum(e[k] for k in ENERGY_TERMS)
 
 
-def build_settle(dim: int, seed: int = 11):
+def build_settle(dim: int, seed: int = 11, contact: str = "linear", **material):
     """A few hundred grains (radii 0.9-1 r) on a jittered loose lattice above the floor
     of a box; frictionless side walls so that the floor carries the whole weight.
     ``seed`` drives the numpy generator of the lattice jitter, radii and velocities
-    (the process-wide tidem seed is left alone: other tests depend on it)."""
+    (the process-wide tidem seed is left alone: other tests depend on it).
+    ``contact`` and ``material`` (extra material keys, e.g. rolling_friction) select
+    another contact law for the same set-up."""
     import tidem
 
     counts, size = SETTLE_LAYOUT[dim]
@@ -81,10 +83,10 @@ def build_settle(dim: int, seed: int = 11):
     g = np.zeros(dim)
     g[-1] = -9.81
     w = tidem.World(dim=dim, domain=(np.zeros(dim), size), gravity=g,
-                    local_damping=SETTLE_LOCAL_DAMPING, capacity=512)
-    w.add_material("grain", density=RHO, kn=kn, friction=0.5, restitution=0.5)
-    w.add_material("base", density=RHO, kn=kn, friction=0.5, restitution=0.5)
-    w.add_material("side", density=RHO, kn=kn, friction=0.0, restitution=0.5)
+                    local_damping=SETTLE_LOCAL_DAMPING, capacity=512, contact=contact)
+    w.add_material("grain", density=RHO, kn=kn, friction=0.5, restitution=0.5, **material)
+    w.add_material("base", density=RHO, kn=kn, friction=0.5, restitution=0.5, **material)
+    w.add_material("side", density=RHO, kn=kn, friction=0.0, restitution=0.5, **material)
     rng = np.random.default_rng(seed)
     idx = np.stack(np.meshgrid(*[np.arange(c) for c in counts], indexing="ij"), -1).reshape(-1, dim)
     pitch = size[:-1] / np.asarray(counts[:-1])

@@ -36,7 +36,7 @@ class Particles:
     """Per-particle state, including each particle's wall-contact history slots."""
 
     NUMPY_FIELDS = ("x", "v", "w", "q", "radius", "mass", "inertia", "material", "flags", "group",
-                    "pid")
+                    "pid", "f_ext", "t_ext")
 
     def __init__(self, dim: int, capacity: int, dtype, hist_size: int, wall_slots: int = 3):
         self.dim, self.capacity, self.dtype = dim, int(capacity), dtype
@@ -55,11 +55,15 @@ class Particles:
         # inverse of pid: the current slot of particle id k (bonds and clumps refer
         # to particles by id; the rebuild permutes slots and refreshes this map)
         self.slot_of = ti.field(ti.i32)
+        # external force and torque held on each particle, indexed by id like slot_of
+        # (so the permutation leaves them alone)
+        self.f_ext, self.t_ext = vec(dim), vec(adim)
         # Interleave what the pair loop gathers from a partner together (one or two
         # cache lines per partner instead of one per field); the rest stays apart.
         groups = ((self.x, self.radius), (self.v, self.w, self.mass, self.material),
                   (self.f, self.t), (self.x0,), (self.q,), (self.inertia,), (self.flags,),
-                  (self.group,), (self.pid,), (self.near_walls,), (self.slot_of,))
+                  (self.group,), (self.pid,), (self.near_walls,), (self.slot_of,),
+                  (self.f_ext, self.t_ext))
         for grp in groups:
             fb.dense(ti.i, self.capacity).place(*grp)
         # particle-wall contact history: a few slots keyed by wall id (-1 = free)
@@ -92,7 +96,8 @@ class Particles:
         return int(self.count[None])
 
     def to_numpy(self) -> dict:
-        """Every per-particle array of the live range (copies)."""
+        """Every per-particle array of the live range (copies; ``f_ext``, ``t_ext``
+        by id, the others by slot)."""
         n = self.n
         out = {name: getattr(self, name).to_numpy()[:n] for name in self.NUMPY_FIELDS}
         out["wall_id"] = self.wall_id.to_numpy()[:n]

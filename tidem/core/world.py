@@ -1,7 +1,9 @@
-"""World: particles, walls, a contact law and the time loop.
+"""World: particles, walls, a contact law, bonds and the time loop.
 
-The step is one kernel: contact forces over the half neighbour list, then a fused
-particle loop (wall contacts, gravity, damping, centred-difference update, guards).
+The step is one kernel: contact forces over the half neighbour list, then bond
+forces into per-bond buffers (bonds.py), then a fused particle loop (wall contacts,
+the particle's bonds, gravity and external loads, damping, centred-difference
+update, guards).
 On the CPU the pair loop runs even x-slabs then odd x-slabs, each slab a task
 writing both partners' forces with plain stores (no atomics, deterministic);
 on a GPU it runs one thread per particle with atomic adds.
@@ -17,7 +19,10 @@ import taichi as ti
 from .. import backend
 from . import spin
 from .contact import damping_ratio_from_restitution, law_class, make_law, max_normal_stiffness
+from . import bonds as bondlib
+from .bonds import Bonds
 from .neighbors import NeighborList
+from .vector import cross_rf, cross_wr
 from .state import (CYLINDER, FACET, FIXED, INACTIVE, NO_ROTATION, OUT_OF_DOMAIN, PLANE,
                     VELOCITY, Particles, Walls, angular_dim)
 from .walls import box_planes, unit, wall_contact
@@ -25,8 +30,8 @@ from .walls import box_planes, unit, wall_contact
 SLAB_BLOCK = 1024   # iterations per slab task: the CPU backend hands out blocks, not iterations
 
 # energy accumulators (cumulative, J)
-E_SLIP, E_DASHPOT, E_LOCAL, E_VISCOUS, W_GRAVITY, W_WALLS = range(6)
-N_ACC = 6
+E_SLIP, E_DASHPOT, E_LOCAL, E_VISCOUS, W_GRAVITY, W_WALLS, E_ROLL, W_EXTERNAL, E_BOND = range(9)
+N_ACC = 9
 
 
 class SimulationError(RuntimeError):
@@ -45,12 +50,18 @@ class Material:
     stiffness: str = "contact"         # contact | series | modulus
     modulus: float | None = None       # effective modulus E* [Pa] (stiffness="modulus")
     stiffness_ratio: float = 1.0       # kn / ks for stiffness="modulus"
+    rolling_friction: float = 0.0      # mu_r of the rolling law (seed 003 eq. 2)
+    rolling_stiffness: float | None = None   # k_r [N m/rad]; default ks R_eff^2 (PFC)
 
     def resolved(self) -> dict:
         if self.density <= 0:
             raise ValueError(f"material {self.name!r}: density must be > 0, got {self.density}")
         if self.friction < 0:
             raise ValueError(f"material {self.name!r}: friction must be >= 0")
+        if self.rolling_friction < 0:
+            raise ValueError(f"material {self.name!r}: rolling_friction must be >= 0")
+        if self.rolling_stiffness is not None and not self.rolling_stiffness > 0:
+            raise ValueError(f"material {self.name!r}: rolling_stiffness must be > 0")
         if self.stiffness not in ("contact", "series", "modulus"):
             raise ValueError(f"material {self.name!r}: stiffness {self.stiffness!r} is not one of "
                              "contact, series, modulus")
@@ -67,7 +78,9 @@ class Material:
         return {"name": self.name, "density": self.density, "kn": self.kn,
                 "ks": self.kn if self.ks is None else self.ks, "friction": self.friction,
                 "damping_ratio": zeta, "stiffness": self.stiffness,
-                "modulus": self.modulus or 0.0, "stiffness_ratio": self.stiffness_ratio}
+                "modulus": self.modulus or 0.0, "stiffness_ratio": self.stiffness_ratio,
+                "rolling_friction": self.rolling_friction,
+                "rolling_stiffness": self.rolling_stiffness}
 
 
 @dataclass
@@ -90,6 +103,9 @@ class Engine:
         self.parity, self.bad, self.runaway, self.n_out, self.wall_overflow = (
             ti.field(ti.i32) for _ in range(5))
         self.acc = ti.field(ti.f64)
+        self.clock = ti.field(ti.f64)          # simulated time, advanced by the step kernel
+        self.has_external = ti.field(ti.i32)   # some particle carries an external load
+        fb.place(self.clock, self.has_external)
         fb.place(self.dt, self.local_damping, self.viscous, self.gravity, self.lo, self.hi,
                  self.maxdisp2, self.vmax2, self.parity, self.bad, self.runaway, self.n_out,
                  self.wall_overflow)
@@ -114,22 +130,9 @@ def not_finite(a):
     return (bits >> ti.u64(52)) & ti.u64(0x7FF) == ti.u64(0x7FF)
 
 
-@ti.func
-def cross_wr(w, r):
-    """Angular velocity times lever arm (2D: w is a 1-vector)."""
-    if ti.static(r.n == 2):
-        return ti.Vector([-w[0] * r[1], w[0] * r[0]])
-    else:
-        return w.cross(r)
-
-
-@ti.func
-def cross_rf(r, f):
-    """Moment of a force about the centre (2D: a 1-vector)."""
-    if ti.static(r.n == 2):
-        return ti.Vector([r[0] * f[1] - r[1] * f[0]])
-    else:
-        return r.cross(f)
+def present(obj) -> bool:
+    """For ``ti.static``: an optional container (bonds) is there."""
+    return obj is not None
 
 
 @ti.data_oriented
@@ -193,6 +196,7 @@ class World:
         self.W: Walls | None = None
         self.N: NeighborList | None = None
         self.law = None
+        self.B: Bonds | None = None
         self.E = Engine(dim, self.dtype)
         self._dirty_law = True
         self._dirty_list = True
@@ -205,6 +209,9 @@ class World:
         """Register a material; returns its id.  See :class:`Material` for the keys."""
         if any(m["name"] == name for m in self.materials):
             raise ValueError(f"material {name!r} already exists")
+        unknown = sorted(set(props) - set(Material.__dataclass_fields__) - {"name", "density"})
+        if unknown:
+            raise ValueError(f"material {name!r}: unknown properties {unknown}")
         self.materials.append(Material(name=name, density=density, **props).resolved())
         self._dirty_law = self._dirty_dt = True
         return len(self.materials) - 1
@@ -237,6 +244,8 @@ class World:
         self.P.from_numpy(data, n)
         old.destroy()
         self._replace_neighbor_list(self.P.capacity, nb, n)
+        if self.B is not None:   # the per-particle bond lists span the id capacity
+            self._install_bonds(self.B.to_numpy())
 
     def add_particles(self, positions, radii, material=0, velocities=None, group: int = 0,
                       fixed=False) -> np.ndarray:
@@ -279,6 +288,7 @@ class World:
                "radius": r, "mass": mass, "inertia": inertia, "material": mat,
                "flags": flags.astype(np.int32), "group": np.full(len(x), group, np.int32),
                "pid": ids.astype(np.int32),
+               "f_ext": np.zeros((len(x), self.dim)), "t_ext": np.zeros((len(x), self.adim)),
                "wall_id": np.full((len(x), P.wall_slots), -1, np.int32),
                "wall_hist": np.zeros((len(x), P.wall_slots, P.hist_size))}
         P.from_numpy(new, n0 + len(x), start=n0)
@@ -395,8 +405,9 @@ class World:
     # ================================================================ time step
     def critical_timestep(self) -> float:
         """Critical step of the centred-difference scheme, PFC style:
-        ``min(sqrt(m/kn), sqrt(I/(ks r^2)))`` over particles, with the stiffest
-        contact a particle can form."""
+        ``min(sqrt(m/kn), sqrt(I/(ks r^2 + k_r)))`` over particles, with the stiffest
+        contact a particle can form (k_r: the rolling spring where rolling friction is
+        on); a bonded particle adds its stiffest bond to that contact."""
         if self.P is None or self.P.n == 0:
             raise SimulationError("no particles: the critical time step is undefined")
         n = self.P.n
@@ -404,16 +415,36 @@ class World:
         m = self.P.mass.to_numpy()[:n]
         inertia = self.P.inertia.to_numpy()[:n]
         mats = self.P.material.to_numpy()[:n]
-        from .contact import pair_table
-
-        tab = pair_table(self.materials)
-        dt = math.inf
+        cls = law_class(self.contact_model)
+        tab = cls.pair_table(self.materials)
+        kn_p, kr_p = np.zeros(n), np.zeros(n)
+        ks_p = np.zeros(n)
         for k in np.unique(mats):
             sel = mats == k
-            kn, ks = max_normal_stiffness(tab[k][None], float(r[sel].max()))
-            dt = min(dt, float(np.sqrt(m[sel] / kn).min()),
-                     float(np.sqrt(inertia[sel] / (ks * r[sel] ** 2)).min()))
-        return dt
+            r_max = float(r[sel].max())
+            kn_p[sel], ks_p[sel] = max_normal_stiffness(tab[k][None], r_max)
+            kr_p[sel] = cls.max_rolling_stiffness(tab[k][None], r_max)
+        k_rot = ks_p * r**2 + kr_p
+        if self.B is not None:
+            kb_t, kb_r = self._bond_stiffness_by_slot(r)
+            kn_p, k_rot = kn_p + kb_t, k_rot + kb_r
+        return float(min(np.sqrt(m / kn_p).min(), np.sqrt(inertia / k_rot).min()))
+
+    def _bond_stiffness_by_slot(self, r) -> tuple:
+        """Stiffest intact bond of each particle: translational kn A, rotational
+        ks A r^2 + kn I (2D and 3D alike), by slot."""
+        d = self.B.to_numpy()
+        live = d["state"] == bondlib.INTACT
+        ij, prm = d["ij"][live], d["prm"][live]
+        slot = self.slots_of(np.arange(self.n))
+        kt, kr = np.zeros(self.n), np.zeros(self.n)
+        for side in (0, 1):
+            s_ = slot[ij[:, side]]
+            np.maximum.at(kt, s_, prm[:, bondlib.K_N] * prm[:, bondlib.B_A])
+            np.maximum.at(kr, s_, prm[:, bondlib.K_S] * prm[:, bondlib.B_A] * r[s_]**2
+                          + np.where(d["model"][live] == bondlib.PARALLEL,
+                                     prm[:, bondlib.K_N] * prm[:, bondlib.B_I], 0.0))
+        return kt, kr
 
     def _resolve_dt(self):
         crit = self.critical_timestep()
@@ -443,6 +474,7 @@ class World:
         ti_ = ti.Vector.zero(self.dtype, self.adim)
         e_slip = 0.0
         e_damp = 0.0
+        e_roll = 0.0
         for s in range(ti.min(nb.cnt[b, i], nb.slots)):
             j = nb.nbr[b, i, s]
             dx = p.x[j] - xi
@@ -458,12 +490,16 @@ class World:
                 vrel = (p.v[j] + cross_wr(p.w[j], -rcj * n)) - (vi + cross_wr(wi, rci * n))
                 mj = p.mass[j]
                 m_eff = mi * mj / (mi + mj)
-                F, h, es, ed = law.force(mati, p.material[j], ri, rj, m_eff, delta, n, vrel, dt,
-                                         nb.hist[b, i, s])
+                F, M, h, es, ed, er = law.force(mati, p.material[j], ri, rj, m_eff, delta, n,
+                                                vrel, p.w[j] - wi, dt, nb.hist[b, i, s])
                 nb.hist[b, i, s] = h
                 fi += F
                 ti_ += cross_rf(rci * n, F)
                 tj = cross_rf(rcj * n, F)
+                if ti.static(law.has_moment):   # M on i, -M on j
+                    ti_ += M
+                    tj -= M
+                    e_roll += er
                 if ti.static(atomic):
                     ti.atomic_add(p.f[j], -F)
                     ti.atomic_add(p.t[j], tj)
@@ -489,6 +525,8 @@ class World:
         if ti.static(self.track_energy):
             ti.atomic_add(self.E.acc[E_SLIP], e_slip)
             ti.atomic_add(self.E.acc[E_DASHPOT], e_damp)
+            if ti.static(law.has_moment):
+                ti.atomic_add(self.E.acc[E_ROLL], e_roll)
 
     @ti.func
     def _wall_forces(self, p: ti.template(), wl: ti.template(), law: ti.template(), i, par, dt):
@@ -502,6 +540,7 @@ class World:
         T = ti.Vector.zero(self.dtype, self.adim)
         e_slip = 0.0
         e_damp = 0.0
+        e_roll = 0.0
         work = 0.0
         mask = p.near_walls[i]
         for k in range(wl.count[None] if mask != 0 else 0):
@@ -522,7 +561,9 @@ class World:
                         slot = free
                     rc = r - delta
                     vrel = vw - (v + cross_wr(w, rc * n))
-                    Fw, hn, es, ed = law.force(mat, wl.material[k], r, 0.0, m, delta, n, vrel, dt, h)
+                    # walls do not spin: the relative angular velocity is -w
+                    Fw, Mw, hn, es, ed, er = law.force(mat, wl.material[k], r, 0.0, m, delta, n,
+                                                       vrel, -w, dt, h)
                     if slot >= 0:
                         p.wall_id[i, slot] = k
                         p.wall_hist[i, slot] = hn
@@ -530,6 +571,9 @@ class World:
                         self.E.wall_overflow[None] = 1
                     F += Fw
                     T += cross_rf(rc * n, Fw)
+                    if ti.static(law.has_moment):
+                        T += Mw
+                        e_roll += er
                     ti.atomic_add(wl.force[par, k], -Fw)
                     ti.atomic_add(wl.contacts[par, k], 1)
                     e_slip += es
@@ -545,15 +589,29 @@ class World:
             ti.atomic_add(self.E.acc[E_SLIP], e_slip)
             ti.atomic_add(self.E.acc[E_DASHPOT], e_damp)
             ti.atomic_add(self.E.acc[W_WALLS], work)
+            if ti.static(law.has_moment):
+                ti.atomic_add(self.E.acc[E_ROLL], e_roll)
         return F, T
 
     @ti.func
-    def _integrate(self, p: ti.template(), wl: ti.template(), law: ti.template(), i, par, dt):
+    def _integrate(self, p: ti.template(), wl: ti.template(), law: ti.template(),
+                   bd: ti.template(), i, par, dt):
         flags = p.flags[i]
         if flags & INACTIVE == 0:
             Fw, Tw = self._wall_forces(p, wl, law, i, par, dt)
             F = p.f[i] + Fw
             T = p.t[i] + Tw
+            if ti.static(present(bd)):
+                Fb, Tb = bd.gather(p, i)
+                F += Fb
+                T += Tb
+            # external load held by set_external (by id: the slots are permuted)
+            external = self.E.has_external[None] != 0
+            f_ext = ti.Vector.zero(self.dtype, self.dim)
+            t_ext = ti.Vector.zero(self.dtype, self.adim)
+            if external:
+                f_ext = p.f_ext[p.pid[i]]
+                t_ext = p.t_ext[p.pid[i]]
             p.f[i] = ti.Vector.zero(self.dtype, self.dim)
             p.t[i] = ti.Vector.zero(self.dtype, self.adim)
             x = p.x[i]
@@ -564,7 +622,7 @@ class World:
             if flags & FIXED == 0:
                 v_new = v
                 if flags & VELOCITY == 0:
-                    F += m * self.E.gravity[None]
+                    F += m * self.E.gravity[None] + f_ext
                     if ti.static(self.viscous_damping > 0.0):
                         F -= self.E.viscous[None] * m * v
                     # PFC local non-viscous damping: each component opposes its velocity
@@ -576,12 +634,18 @@ class World:
                         if ti.static(self.viscous_damping > 0.0):
                             ti.atomic_add(self.E.acc[E_VISCOUS],
                                           self.E.viscous[None] * m * v.dot(vm) * dt)
+                        if external:
+                            ti.atomic_add(self.E.acc[W_EXTERNAL], f_ext.dot(v_new) * dt)
                 x_new = x + v_new * dt
                 if flags & NO_ROTATION == 0:
+                    T += t_ext
                     Td = -alpha * ti.abs(T) * ti.math.sign(w)
                     w_new = w + (T + Td) * (dt / p.inertia[i])
                     if ti.static(self.track_energy):
-                        ti.atomic_add(self.E.acc[E_LOCAL], -Td.dot(0.5 * (w + w_new)) * dt)
+                        wm = 0.5 * (w + w_new)
+                        ti.atomic_add(self.E.acc[E_LOCAL], -Td.dot(wm) * dt)
+                        if external:
+                            ti.atomic_add(self.E.acc[W_EXTERNAL], t_ext.dot(wm) * dt)
                     self._rotate(p, i, w_new, dt)
                     p.w[i] = w_new
                 if ti.static(self.track_energy):
@@ -619,7 +683,8 @@ class World:
             p.q[i] = qn / qn.norm()
 
     @ti.func
-    def _step_body(self, p: ti.template(), nb: ti.template(), wl: ti.template(), law: ti.template()):
+    def _step_body(self, p: ti.template(), nb: ti.template(), wl: ti.template(), law: ti.template(),
+                   bd: ti.template()):
         dt = self.E.dt[None]
         b = nb.cur[None]
         par = self.E.parity[None]
@@ -638,18 +703,21 @@ class World:
         else:
             for i in range(nb.n_sorted[None]):
                 self._pair_forces(p, nb, law, i, b, dt, True)
+        if ti.static(present(bd)):   # per-bond buffers, gathered by the particle loop
+            bd.step_body(p, self.E.acc, E_BOND, self.E.clock[None], dt)
         for i in range(p.count[None]):
-            self._integrate(p, wl, law, i, par, dt)
+            self._integrate(p, wl, law, bd, i, par, dt)
         ti.loop_config(serialize=True)
         for k in range(wl.count[None]):
             wl.p[k] = wl.p[k] + wl.vel[k] * dt
             wl.radius[k] = wl.radius[k] + wl.radial_vel[k] * dt
         self.E.parity[None] = 1 - par
+        self.E.clock[None] += dt
 
     @ti.func
     def _check_body(self, p: ti.template()):
         """Largest displacement since the last build and largest speed (squared),
-        with the guard flags: one launch and one read every few steps."""
+        the guard flags and the clock: one launch and one read every few steps."""
         self.E.maxdisp2[None] = 0.0
         self.E.vmax2[None] = 0.0
         for i in range(p.count[None]):
@@ -659,12 +727,13 @@ class World:
                 ti.atomic_max(self.E.maxdisp2[None], dd.dot(dd))
                 ti.atomic_max(self.E.vmax2[None], v.dot(v))
         return ti.Vector([self.E.maxdisp2[None], self.E.vmax2[None], self.E.bad[None],
-                          self.E.runaway[None], self.E.n_out[None], self.E.wall_overflow[None]],
+                          self.E.runaway[None], self.E.n_out[None], self.E.wall_overflow[None],
+                          self.E.clock[None]],
                          dt=ti.f64)
 
     @ti.func
     def _energy_body(self, p: ti.template(), nb: ti.template(), wl: ti.template(),
-                     law: ti.template()):
+                     law: ti.template(), bd: ti.template()):
         for k in ti.static(range(4)):
             self.E.now[k] = 0.0
         b = nb.cur[None]
@@ -698,6 +767,10 @@ class World:
                             es += law.strain_energy(p.material[i], wl.material[k], ri, 0.0, delta, h)
                 ti.atomic_add(self.E.now[2], es)
                 ti.atomic_add(self.E.now[3], -p.mass[i] * self.E.gravity[None].dot(xi))
+        if ti.static(present(bd)):
+            for k in range(bd.count[None]):
+                if bd.state[k] == bondlib.INTACT:
+                    ti.atomic_add(self.E.now[2], bd.strain_energy(k))
 
     def _kernels(self) -> dict:
         """Argument-free kernels bound to this world's current containers.
@@ -705,22 +778,22 @@ class World:
         Launching a kernel with data-oriented template arguments costs a walk over
         their attributes on every call (~0.3 ms); closures over the containers cost
         nothing, and are recompiled only when a container is replaced."""
-        key = (id(self.P), id(self.N), id(self.W), id(self.law))
+        key = (id(self.P), id(self.N), id(self.W), id(self.law), id(self.B))
         if getattr(self, "_kernel_key", None) == key:
             return self._kernel_cache
-        world, P, N, W, L = self, self.P, self.N, self.W, self.law
+        world, P, N, W, L, B = self, self.P, self.N, self.W, self.law, self.B
 
         @ti.kernel
         def step():
-            world._step_body(P, N, W, L)
+            world._step_body(P, N, W, L, B)
 
         @ti.kernel
-        def check() -> ti.types.vector(6, ti.f64):
+        def check() -> ti.types.vector(7, ti.f64):
             return world._check_body(P)
 
         @ti.kernel
         def energy():
-            world._energy_body(P, N, W, L)
+            world._energy_body(P, N, W, L, B)
 
         @ti.kernel
         def build():
@@ -861,12 +934,12 @@ class World:
             for _ in range(chunk):
                 step()
             self.step_count += chunk
-            self.time += chunk * self.dt
             wall_speed = self._max_wall_speed()
             self._wall_travel += chunk * self.dt * wall_speed
             if bar is not None:
                 bar.update(chunk)
             status = check()
+            self.time = float(status[6])   # the kernel's clock (bond breakage times use it)
             self._check_guards(status)
             disp = math.sqrt(float(status[0])) + self._wall_travel
             if disp > half_skin:
@@ -1000,6 +1073,169 @@ class World:
                 fl[slots] &= ~flag
         self.P.flags.from_numpy(fl)
 
+    # ================================================================ external loads
+    def set_external(self, ids, force=None, torque=None):
+        """Hold a constant external force and/or torque (2D: a scalar) on particles,
+        added to gravity and contacts at every step until changed (zero removes
+        it); its work is ``energy()["external_work"]``.  Not applied to a fixed
+        particle, nor the force to one whose velocity is prescribed."""
+        ids = self._checked_ids(ids, "set_external")
+        for field, val, width, what in ((self.P.f_ext, force, self.dim, "force"),
+                                        (self.P.t_ext, torque, self.adim, "torque")):
+            if val is None:
+                continue
+            arr = np.asarray(val, float)
+            if arr.ndim == 1 and arr.size != width:   # one value per particle (2D torque)
+                arr = arr.reshape(-1, 1)
+            try:
+                arr = np.broadcast_to(arr, (len(ids), width))
+            except ValueError:
+                raise ValueError(f"set_external: {what} of shape {np.shape(val)} does not fit "
+                                 f"{len(ids)} particles x {width} components") from None
+            full = field.to_numpy()
+            full[ids] = arr
+            field.from_numpy(full)
+        self._refresh_external_flag()
+
+    def external_loads(self) -> dict:
+        """The held external force and torque of every particle, by id."""
+        n = self.n
+        return {"force": self.P.f_ext.to_numpy()[:n], "torque": self.P.t_ext.to_numpy()[:n]}
+
+    def _refresh_external_flag(self):
+        n = self.n
+        on = bool(np.any(self.P.f_ext.to_numpy()[:n]) or np.any(self.P.t_ext.to_numpy()[:n]))
+        self.E.has_external[None] = int(on)
+
+    def _checked_ids(self, ids, where: str) -> np.ndarray:
+        ids = np.atleast_1d(np.asarray(ids, np.int64))
+        bad = ids[(ids < 0) | (ids >= self.n)]
+        if bad.size:
+            raise ValueError(f"{where}: particle id {int(bad[0])} does not exist (0..{self.n - 1})")
+        return ids
+
+    # ================================================================ bonds
+    def add_bonds(self, ids=None, group=None, gap: float = 0.0, model: str = "parallel",
+                  radius_multiplier: float | None = None, kn: float | None = None,
+                  ks: float | None = None, tensile_strength: float | None = None,
+                  cohesion: float | None = None, friction_angle: float | None = None,
+                  normal_strength: float | None = None, shear_strength: float | None = None) -> int:
+        """Bond every pair of the selected particles (``ids``, or a ``group``, or all)
+        whose surface gap is at most ``gap``, and not bonded yet; returns how many.
+
+        ``model="parallel"`` (Potyondy & Cundall 2004): ``kn``, ``ks`` per unit area
+        (Pa/m), ``radius_multiplier`` (lambda, bond radius lambda min(R1, R2)),
+        ``tensile_strength``, ``cohesion`` (Pa) and ``friction_angle`` (degrees).
+        ``model="contact"``: ``kn``, ``ks`` in N/m, ``normal_strength`` and
+        ``shear_strength`` in N.  Strengths left out are infinite (never break);
+        ks defaults to kn.  Bonds start unloaded."""
+        if model not in bondlib.MODELS:
+            raise ValueError(f"add_bonds: model {model!r} is not one of "
+                             f"{', '.join(bondlib.MODELS)}")
+        given = {k: v for k, v in (("radius_multiplier", radius_multiplier),
+                                   ("tensile_strength", tensile_strength), ("cohesion", cohesion),
+                                   ("friction_angle", friction_angle),
+                                   ("normal_strength", normal_strength),
+                                   ("shear_strength", shear_strength)) if v is not None}
+        own = {"parallel": ("radius_multiplier", "tensile_strength", "cohesion", "friction_angle"),
+               "contact": ("normal_strength", "shear_strength")}[model]
+        foreign = sorted(set(given) - set(own))
+        if foreign:
+            raise ValueError(f"add_bonds: {', '.join(foreign)} not used by {model} bonds")
+        sel = self._bond_selection(ids, group)
+        x, r = self.positions[sel], self.radii[sel]
+        a, b = bondlib.candidate_pairs(x, r, float(gap))
+        i, j = np.minimum(sel[a], sel[b]), np.maximum(sel[a], sel[b])
+        old = self.B.to_numpy() if self.B is not None else Bonds.empty(self.dim)
+        if len(old["ij"]):
+            live = old["ij"][old["state"] == bondlib.INTACT].astype(np.int64)
+            known = set(zip(live.min(1).tolist(), live.max(1).tolist()))
+            fresh = np.array([(p, q) not in known for p, q in zip(i.tolist(), j.tolist())], bool)
+            i, j, a, b = i[fresh], j[fresh], a[fresh], b[fresh]
+        prm = bondlib.bond_parameters(self.dim, model, r[a], r[b], kn=kn, ks=ks, **given)
+        k = len(i)
+        new = {"ij": np.stack([i, j], 1).astype(np.int32),
+               "model": np.full(k, bondlib.MODELS[model], np.int32),
+               "state": np.zeros(k, np.int32), "prm": prm,
+               "st": np.zeros((k, bondlib.state_size(self.dim))),
+               "t_break": np.zeros(k), "x_break": np.zeros((k, self.dim))}
+        self._install_bonds({key: np.concatenate([old[key], new[key]]) for key in new})
+        return k
+
+    def _bond_selection(self, ids, group) -> np.ndarray:
+        if self.P is None or self.n == 0:
+            raise ValueError("add_bonds: add particles first")
+        if ids is not None and group is not None:
+            raise ValueError("add_bonds: give ids or group, not both")
+        if ids is not None:
+            return np.unique(self._checked_ids(ids, "add_bonds"))
+        if group is not None:
+            return np.flatnonzero(self._live(self.P.group) == int(group))
+        return np.arange(self.n)
+
+    def _install_bonds(self, data: dict):
+        """The bond list from host arrays: refilled in place where it fits (the
+        compiled kernels stay), else a new container."""
+        n = len(data["ij"])
+        if self.B is not None and n and self.B.capacity >= n and \
+                self.B.id_capacity == self.P.capacity:
+            self.B.upload(data)
+        else:
+            if self.B is not None:
+                self.B.destroy()
+            self.B = Bonds(self.dim, self.dtype, data, self.P.capacity) if n else None
+        self._dirty_dt = True
+
+    @property
+    def n_bonds(self) -> int:
+        return 0 if self.B is None else self.B.n
+
+    def bonds(self) -> dict:
+        """Every bond now: ids ``i``, ``j``, ``model`` (name), ``intact``, the bond's
+        ``normal_force`` (tension > 0), ``shear_force``, ``bending_moment`` and
+        ``twisting_moment`` (3D) as carried by particle i, ``force`` (exerted by i on
+        j), ``radius``, and the ``tensile_stress`` / ``shear_stress`` the breaking
+        test compares (contact bonds: normal and shear force).  Broken bonds carry
+        zero."""
+        d = self.B.to_numpy() if self.B is not None else Bonds.empty(self.dim)
+        intact = d["state"] == bondlib.INTACT
+        fn, fs, mb, mt = bondlib.unpack_np(self.dim, d["st"] * intact[:, None])
+        sigma, tau = bondlib.stresses_np(self.dim, d["model"], d["prm"], d["st"])
+        x = self.positions
+        ij = d["ij"].astype(np.int64)
+        dx = x[ij[:, 1]] - x[ij[:, 0]]
+        nrm = dx / np.maximum(np.linalg.norm(dx, axis=1, keepdims=True), 1e-300)
+        names = np.array(list(bondlib.MODELS))
+        out = {"i": ij[:, 0], "j": ij[:, 1], "model": names[d["model"]], "intact": intact,
+               "normal_force": fn, "shear_force": fs, "bending_moment": mb,
+               "force": -(fn[:, None] * nrm + fs), "radius": d["prm"][:, bondlib.B_R],
+               "tensile_stress": np.where(intact, sigma, 0.0),
+               "shear_stress": np.where(intact, tau, 0.0)}
+        if self.dim == 3:
+            out["twisting_moment"] = mt
+        return out
+
+    def broken_bonds(self) -> dict:
+        """Bonds broken so far, in the order they broke: bond ``index``, ids ``i``,
+        ``j``, ``time``, ``position`` (the contact point), ``mode`` ("tension" or
+        "shear"), and the ``tensile_stress`` / ``shear_stress`` at breakage."""
+        d = self.B.to_numpy() if self.B is not None else Bonds.empty(self.dim)
+        idx = np.flatnonzero(d["state"] != bondlib.INTACT)
+        idx = idx[np.lexsort((idx, d["t_break"][idx]))]
+        sigma, tau = bondlib.stresses_np(self.dim, d["model"][idx], d["prm"][idx], d["st"][idx])
+        ij = d["ij"][idx].astype(np.int64)
+        return {"index": idx, "i": ij[:, 0], "j": ij[:, 1], "time": d["t_break"][idx],
+                "position": d["x_break"][idx],
+                "mode": np.array([bondlib.MODE_NAMES[m] for m in d["state"][idx]], dtype="<U7"),
+                "tensile_stress": sigma, "shear_stress": tau}
+
+    def bond_counts(self) -> dict:
+        """Numbers of bonds: ``total``, ``intact``, broken in ``tension`` and in ``shear``."""
+        st = self.B.state.to_numpy()[: self.B.n] if self.B is not None else np.zeros(0, int)
+        return {"total": int(len(st)), "intact": int(np.sum(st == bondlib.INTACT)),
+                "tension": int(np.sum(st == bondlib.BROKEN_TENSION)),
+                "shear": int(np.sum(st == bondlib.BROKEN_SHEAR))}
+
     def wall_forces(self) -> np.ndarray:
         """Total force on each wall during the last step, shape (nwalls, dim)."""
         if self.W is None:
@@ -1111,9 +1347,7 @@ class World:
         self.materials[k] = Material(**cur).resolved()
         self._dirty_dt = True
         if self.law is not None and not self._dirty_law:
-            from .contact import pair_table
-
-            tab = pair_table(self.materials)
+            tab = law_class(self.contact_model).pair_table(self.materials)
             if getattr(self.law, "uses_modulus", False) == bool(np.any(tab[..., 0] == 1)):
                 self.law.update_table(tab)
                 return
@@ -1124,9 +1358,10 @@ class World:
         return 2.0 * len(c["i"]) / max(1, self.n)
 
     def energy(self) -> dict:
-        """Energies now (J): kinetic, strain, gravity potential; and cumulative
-        dissipation and work since the start.  ``balance`` is the relative
-        closure error of the energy budget."""
+        """Energies now (J): kinetic, strain (contacts, rolling springs, intact
+        bonds), gravity potential; and cumulative dissipation (friction, dashpot,
+        local and viscous damping, rolling_friction, bond_break) and work (gravity,
+        walls, external loads) since the start."""
         self._prepare()
         self._kernels()["energy"]()
         now = self.E.now.to_numpy()
@@ -1136,7 +1371,8 @@ class World:
                "potential": float(now[3]), "friction": float(acc[E_SLIP]),
                "dashpot": float(acc[E_DASHPOT]), "local_damping": float(acc[E_LOCAL]),
                "viscous_damping": float(acc[E_VISCOUS]), "gravity_work": float(acc[W_GRAVITY]),
-               "wall_work": float(acc[W_WALLS])}
+               "wall_work": float(acc[W_WALLS]), "rolling_friction": float(acc[E_ROLL]),
+               "bond_break": float(acc[E_BOND]), "external_work": float(acc[W_EXTERNAL])}
         return out
 
     def reset_energy(self):
@@ -1151,12 +1387,14 @@ class World:
         d["wall_radius"] = self.W.radius.to_numpy()[: len(self.wall_specs)] if self.W else np.zeros(0)
         d["energy_acc"] = self.E.acc.to_numpy()
         d["clock"] = np.array([self.step_count, self.time])
+        if self.B is not None:
+            d.update({f"bond_{k}": v for k, v in self.B.to_numpy().items()})
         return d
 
     def load_state(self, d: dict):
         """Restore :meth:`state` (particles, contact history, walls, clock)."""
         n = len(d["x"])
-        keys = [k for k in Particles.NUMPY_FIELDS] + ["wall_id", "wall_hist"]
+        keys = [k for k in Particles.NUMPY_FIELDS + ("wall_id", "wall_hist") if k in d]
         if self.P is None or self.P.capacity < n:
             if self.P is not None:
                 self.P.destroy()
@@ -1164,12 +1402,22 @@ class World:
                                law_class(self.contact_model).history_size(self.dim,
                                                                           self.track_energy))
         self.P.from_numpy({k: d[k] for k in keys}, n)
+        for k in ("f_ext", "t_ext"):
+            if k not in d:   # a state saved before external loads existed
+                getattr(self.P, k).fill(0.0)
         for k in range(len(self.wall_specs)):
             self.W.p[k] = d["wall_p"][k]
             self.W.radius[k] = d["wall_radius"][k]
             self.wall_specs[k]["point"] = d["wall_p"][k]
-        self.E.acc.from_numpy(np.asarray(d["energy_acc"], np.float64))
+        acc = np.zeros(N_ACC)
+        acc[: len(d["energy_acc"])] = d["energy_acc"]     # older states have fewer terms
+        self.E.acc.from_numpy(acc)
         self.step_count, self.time = int(d["clock"][0]), float(d["clock"][1])
+        self.E.clock[None] = self.time
+        self._refresh_external_flag()
+        bonds = {k: d[f"bond_{k}"] for k in Bonds.HOST_FIELDS if f"bond_{k}" in d}
+        self._install_bonds(bonds if len(bonds) == len(Bonds.HOST_FIELDS)
+                            else Bonds.empty(self.dim))
         carry = {k[3:]: d[k] for k in ("nb_cnt", "nb_nbr", "nb_hist")} if "nb_cnt" in d else None
         self._dirty_dt = True
         if self._list_fits(carry):
@@ -1217,7 +1465,7 @@ class World:
 
     def destroy(self):
         """Free this world's Taichi memory."""
-        for obj in (self.P, self.W, self.N, self.law, self.E):
+        for obj in (self.P, self.W, self.N, self.law, self.B, self.E):
             if obj is not None:
                 obj.destroy()
-        self.P = self.W = self.N = self.law = None
+        self.P = self.W = self.N = self.law = self.B = None

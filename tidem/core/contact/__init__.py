@@ -2,12 +2,15 @@
 
 Each law is a data-oriented class with ``hist_size``, ``force(...)``,
 ``swap_history(h)`` and ``strain_energy(...)`` ``ti.func``s and a per-material-pair
-parameter table; the engine compiles the chosen one in with ``ti.static``.
+parameter table (``pair_table``); the engine compiles the chosen one in with
+``ti.static``.  ``force`` returns the force and the moment on particle i; laws
+whose ``has_moment`` is False (linear) have the moment compiled out.
 """
 from .linear import (LinearLaw, damping_ratio_from_restitution, max_normal_stiffness, pair_table,
                      restitution_from_damping_ratio)
+from .rolling import RollingLaw
 
-LAWS = {"linear": LinearLaw}
+LAWS = {"linear": LinearLaw, "rolling": RollingLaw}
 
 
 def law_class(name: str):
@@ -17,8 +20,10 @@ def law_class(name: str):
 
 
 def make_law(name: str, dim: int, dtype, materials: list[dict], track_energy: bool = False):
-    return law_class(name)(dim, dtype, pair_table(materials), track_energy)
+    cls = law_class(name)
+    return cls(dim, dtype, cls.pair_table(materials), track_energy)
 
 
-__all__ = ["LAWS", "law_class", "make_law", "LinearLaw", "pair_table", "max_normal_stiffness",
-           "damping_ratio_from_restitution", "restitution_from_damping_ratio"]
+__all__ = ["LAWS", "law_class", "make_law", "LinearLaw", "RollingLaw", "pair_table",
+           "max_normal_stiffness", "damping_ratio_from_restitution",
+           "restitution_from_damping_ratio"]

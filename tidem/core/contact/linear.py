@@ -102,9 +102,27 @@ def contact_stiffness_np(tab: np.ndarray, mi, mj, ri, rj):
     return kn, ks
 
 
+@ti.func
+def onto_plane(h, n):
+    """A stored tangential vector (shear force, rolling moment) rotated onto the
+    current tangent plane of normal n, keeping its size."""
+    hn = h.dot(n)
+    ht = h - hn * n
+    # restore |h|: sqrt(1 + hn^2/|ht|^2) to first order (the contact turns little
+    # in a step); branch-free, and exact when h = 0
+    return ht * (1.0 + 0.5 * hn * hn / (ht.dot(ht) + 1e-300))
+
+
 @ti.data_oriented
 class LinearLaw:
     name = "linear"
+    has_moment = False      # the engine adds a law's moment only where this is True
+    pair_table = staticmethod(pair_table)
+
+    @staticmethod
+    def max_rolling_stiffness(tab: np.ndarray, r_max: float) -> float:
+        """Largest rolling stiffness a contact can have, for the time step (none here)."""
+        return 0.0
 
     @staticmethod
     def history_size(dim: int, track_energy: bool) -> int:
@@ -123,18 +141,19 @@ class LinearLaw:
     def update_table(self, table: np.ndarray):
         """New per-pair parameters without recompiling (e.g. friction switched
         off during sample preparation)."""
-        if table.shape[:2] != (self.nmat, self.nmat):
+        if table.shape[:2] != (self.nmat, self.nmat) or table.shape[-1] != self.table.n:
             raise ValueError("the number of materials changed; the law must be rebuilt")
         self.table.from_numpy(table)
 
     def __init__(self, dim: int, dtype, table: np.ndarray, track_energy: bool = False):
         self.dim, self.dtype = dim, dtype
+        self.adim = 1 if dim == 2 else 3
         self.track_energy = bool(track_energy)
         self.hist_size = self.history_size(dim, track_energy)
         nmat = table.shape[0]
         self.nmat = nmat
         self.uses_modulus = bool(np.any(table[..., C_MODE] == MODE_MODULUS))
-        self.table = ti.Vector.field(NCOLS, dtype)
+        self.table = ti.Vector.field(table.shape[-1], dtype)
         fb = ti.FieldsBuilder()
         fb.dense(ti.ij, (nmat, nmat)).place(self.table)
         self._tree = fb.finalize()
@@ -187,11 +206,10 @@ class LinearLaw:
         return e
 
     @ti.func
-    def force(self, mi, mj, ri, rj, m_eff, delta, n, vrel, dt, h):
-        """Force on particle i at a contact with j (n points from i to j, vrel is the
-        velocity of j's contact point relative to i's).  Returns the force, the new
-        history, and the energy dissipated by slip and by the dashpot this step."""
-        prm = self.table[mi, mj]
+    def normal_shear(self, prm, ri, rj, m_eff, delta, n, vrel, dt, h):
+        """The linear law's normal and shear parts (shared by the laws built on it).
+        Returns the force on i, the new shear force, the elastic normal force, the
+        shear stiffness, the dashpot force, and the slip and dashpot energies."""
         kn = prm[C_KN]
         ks = prm[C_KS]
         cn = prm[C_CN] * ti.sqrt(m_eff)
@@ -202,13 +220,7 @@ class LinearLaw:
         vt = vrel - vn * n
         fn_el = kn * delta
         fn = fn_el - cn * vn
-        # rotate the stored shear force onto the current tangent plane, keeping its size
-        hs = self.shear(h)
-        hn = hs.dot(n)
-        ht = hs - hn * n
-        # restore |h|: sqrt(1 + hn^2/|ht|^2) to first order (the contact turns little
-        # in a step); branch-free, and exact when h = 0
-        ht *= 1.0 + 0.5 * hn * hn / (ht.dot(ht) + 1e-300)
+        ht = onto_plane(self.shear(h), n)
         ft_trial = ht + ks * dt * vt
         cap = prm[C_MU] * fn_el
         ft2 = ft_trial.dot(ft_trial)
@@ -224,14 +236,30 @@ class LinearLaw:
         e_damp = 0.0
         if ti.static(self.track_energy):
             e_damp = 0.5 * (cn * vn * vn + h[self.dim] * vn) * dt
-        return -fn * n + ft, self.pack(ft, cn * vn), e_slip, e_damp
+        return -fn * n + ft, ft, fn_el, ks, cn * vn, e_slip, e_damp
 
     @ti.func
-    def strain_energy(self, mi, mj, ri, rj, delta, h):
+    def force(self, mi, mj, ri, rj, m_eff, delta, n, vrel, wrel, dt, h):
+        """Force on particle i at a contact with j (n points from i to j, vrel is the
+        velocity of j's contact point relative to i's, wrel = w_j - w_i).  Returns
+        the force, the moment on i (none here: ``has_moment`` is False, so the
+        engine compiles it out), the new history, and the energy dissipated by
+        slip, by the dashpot and by rolling slip this step."""
         prm = self.table[mi, mj]
+        F, ft, fn_el, ks, fd, e_slip, e_damp = self.normal_shear(prm, ri, rj, m_eff, delta, n,
+                                                                 vrel, dt, h)
+        return F, ti.Vector.zero(self.dtype, self.adim), self.pack(ft, fd), e_slip, e_damp, 0.0
+
+    @ti.func
+    def stiffness(self, prm, ri, rj):
         kn = prm[C_KN]
         ks = prm[C_KS]
         if ti.static(self.uses_modulus):
             kn, ks = self._stiffness_any(prm, ri, rj)
+        return kn, ks
+
+    @ti.func
+    def strain_energy(self, mi, mj, ri, rj, delta, h):
+        kn, ks = self.stiffness(self.table[mi, mj], ri, rj)
         hs = self.shear(h)
         return 0.5 * kn * delta * delta + 0.5 * hs.dot(hs) / ks
