@@ -245,7 +245,9 @@ def _steepest_dilation(where: str, e1: np.ndarray, ev: np.ndarray, window: float
     width = window * (e1[-1] - e1[0])
     starts = np.arange(e1.size)
     stops = np.searchsorted(e1, e1 + width, side="right")  # exclusive
-    keep = (stops - starts >= 3) & (e1[np.minimum(stops, e1.size) - 1] - e1 >= 0.999 * width)
+    # whole windows only (not cut short by the end of the curve); the last sample in a
+    # window lies up to one spacing before its end
+    keep = (stops - starts >= 3) & (e1[-1] - e1 >= 0.999 * width)
     if not np.any(keep):
         raise ValueError(f"{where}: no eps1 window of width {window:g} x span holds 3 points")
     starts, stops = starts[keep], stops[keep]

@@ -6,7 +6,9 @@
   (pure numpy: importing it does not start the compute backend);
 * :mod:`.protocol`: a test as a state machine of phases, with history and snapshots;
 * :mod:`.biaxial`: compression under a servo-held confinement (any specimen), the 2D biaxial test;
-* :mod:`.triaxial`: the 3D triaxial test (cylinder or cube, rigid or soft membrane, unload-reload).
+* :mod:`.triaxial`: the 3D triaxial test (cylinder or cube, rigid or soft membrane, unload-reload);
+* :mod:`.oedometer`: confined compression in a rigid ring, load - unload - reload stages;
+* :mod:`.cyclic`: cyclic triaxial loading (seed 003 §2.4: stress level, amplitude, cycles).
 
 Samples are made by :mod:`tidem.generate.prep`.
 """
@@ -14,7 +16,8 @@ Samples are made by :mod:`tidem.generate.prep`.
 _EXPORTS = {"Biaxial": "biaxial", "AxialCompression": "biaxial", "LabTest": "protocol", "Phase": "protocol",
             "ProtocolError": "protocol", "consolidation_phase": "protocol", "Servo": "servo",
             "ALPHA": "servo", "BoxSpecimen": "specimen", "CylinderSpecimen": "specimen",
-            "Triaxial": "triaxial", "use_membrane": "triaxial", "failure_envelope": "triaxial"}
+            "Triaxial": "triaxial", "use_membrane": "triaxial", "failure_envelope": "triaxial",
+            "Oedometer": "oedometer", "Cyclic": "cyclic", "cycle_stresses": "cyclic"}
 
 
 def __getattr__(name):
