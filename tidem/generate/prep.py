@@ -103,14 +103,14 @@ class Sample:
 
 # ---------------------------------------------------------------------- building samples
 def _world(dim, lo, hi, material, wall_material, local_damping, dt_safety, arch, max_radius,
-           n, margin):
+           n, margin, contact="linear"):
     from ..core.world import World
 
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     pad = margin * float(np.max(hi - lo))
     w = World(dim=dim, domain=(lo - pad, hi + pad), gravity=np.zeros(dim),
               local_damping=local_damping, dt_safety=dt_safety, arch=arch, capacity=max(16, n),
-              max_radius=max_radius)
+              max_radius=max_radius, contact=contact)
     mat = dict(material)
     name = mat.pop("name", "grain")
     w.add_material(name, **mat)
@@ -140,19 +140,21 @@ def _finish(w, specimen, name, positions, radii):
 def box_sample(positions, radii, lo, hi, material: dict, wall_material: dict | None = None, *,
                local_damping: float = 0.7, dt_safety: float = 0.2, arch: str | None = None,
                max_radius: float | None = None, axial_axis: int | None = None,
-               margin: float = 0.5) -> Sample:
+               margin: float = 0.5, contact: str = "linear") -> Sample:
     """Particles in an axis-aligned box of planes (2D: lines), gravity off.
 
     ``material``: keyword arguments of ``World.add_material`` plus ``name``
     (default "grain").  ``wall_material``: the walls' (default: the particles'
     stiffness, no friction: frictionless platens and side walls).  ``margin``:
-    the domain extends this fraction of the box size beyond it."""
+    the domain extends this fraction of the box size beyond it.  ``contact``: the
+    World's contact law (e.g. "rolling", whose ``rolling_friction`` may be 0 while
+    preparing, seed 003 §2.3)."""
     from ..lab.specimen import BoxSpecimen
 
     x = np.asarray(positions, float)
     r = np.broadcast_to(np.asarray(radii, float), (len(x),))
     w, name, wname = _world(x.shape[1], lo, hi, material, wall_material, local_damping,
-                            dt_safety, arch, max_radius, len(x), margin)
+                            dt_safety, arch, max_radius, len(x), margin, contact)
     specimen = BoxSpecimen(w, lo, hi, material=wname, axial_axis=axial_axis)
     return _finish(w, specimen, name, x, r)
 
@@ -160,8 +162,10 @@ def box_sample(positions, radii, lo, hi, material: dict, wall_material: dict | N
 def cylinder_sample(positions, radii, base_center, radius: float, height: float, material: dict,
                     wall_material: dict | None = None, *, local_damping: float = 0.7,
                     dt_safety: float = 0.2, arch: str | None = None,
-                    max_radius: float | None = None, margin: float = 0.5) -> Sample:
-    """Spheres in a cylinder (axis z) between two platens, gravity off."""
+                    max_radius: float | None = None, margin: float = 0.5,
+                    contact: str = "linear") -> Sample:
+    """Spheres in a cylinder (axis z) between two platens, gravity off (``contact``:
+    as :func:`box_sample`)."""
     from ..lab.specimen import CylinderSpecimen
 
     c = np.asarray(base_center, float)
@@ -170,7 +174,7 @@ def cylinder_sample(positions, radii, base_center, radius: float, height: float,
     x = np.asarray(positions, float)
     r = np.broadcast_to(np.asarray(radii, float), (len(x),))
     w, name, wname = _world(3, lo, hi, material, wall_material, local_damping, dt_safety, arch,
-                            max_radius, len(x), margin)
+                            max_radius, len(x), margin, contact)
     specimen = CylinderSpecimen(w, c, radius, height, material=wname)
     return _finish(w, specimen, name, x, r)
 
