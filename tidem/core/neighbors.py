@@ -11,6 +11,13 @@ Contact history (the law's ``hist_size`` components per slot) lives in
 fixed-capacity slots beside the partner id and is carried over at each rebuild by
 looking the pair up in the previous list, under either owner (double buffer).
 Capacity overflow is detected and the list regrown by the World (JAX-MD style).
+
+Periodic axes (see cell.py): the grid covers the cell in reduced coordinates, its
+cell counts per axis are runtime values (the cell deforms without a new list, hence
+without new kernels), a stencil cell past a face wraps to the other side, and each
+listed pair keeps the image of its partner (``img``).  The x slabs then form a
+ring, whose last slab writes into slab 0: with an odd number of slabs the World
+runs that slab on its own after the two colours.
 """
 
 import itertools
@@ -19,6 +26,7 @@ import math
 import numpy as np
 import taichi as ti
 
+from .cell import MIN_PERIODIC_CELLS, no_image, periodic_grid_cells
 from .state import INACTIVE
 from .walls import wall_contact
 
@@ -32,15 +40,24 @@ def half_stencil(dim: int) -> list[tuple]:
 @ti.data_oriented
 class NeighborList:
     def __init__(self, dim: int, capacity: int, slots: int, hist_size: int, dtype,
-                 lo, hi, cell: float, skin: float):
+                 lo, hi, cell: float, skin: float, periodic=None):
+        """``hi - lo`` is the extent on a non-periodic axis; on a periodic axis pass
+        the cell's face spacing as ``hi - lo`` (the grid is sized for it, and may
+        later use fewer cells as the cell shrinks)."""
         self.dim, self.capacity, self.slots, self.hist_size = dim, capacity, slots, hist_size
         self.dtype = dtype
         self.lo = np.asarray(lo, float)
+        self.lo_tuple = tuple(float(v) for v in self.lo)
         self.cell = float(cell)
         self.skin = float(skin)
+        self.periodic = tuple(bool(p) for p in (periodic if periodic is not None
+                                                 else (False,) * dim))
+        self.any_periodic = any(self.periodic)
         span = np.asarray(hi, float) - self.lo
-        self.dims = tuple(max(1, int(math.ceil(s / self.cell))) for s in span)
+        self.dims = tuple(self._periodic_cells(d, span[d]) if self.periodic[d]
+                          else max(1, int(math.ceil(span[d] / self.cell))) for d in range(dim))
         self.ncell = int(np.prod(self.dims))
+        self.zero_image = no_image(dim)
         self.nslab = self.dims[0]
         self.stencil = half_stencil(dim)
         fb = ti.FieldsBuilder()
@@ -54,13 +71,49 @@ class NeighborList:
         fb.dense(ti.ij, (2, capacity)).place(self.cnt)
         self.nbr = ti.field(ti.i32)
         self.hist = ti.Vector.field(hist_size, dtype)
-        fb.dense(ti.ijk, (2, capacity, slots)).place(self.nbr, self.hist)
+        if self.any_periodic:
+            self.img = ti.field(ti.i32)      # image code of the partner (cell.image_code)
+            fb.dense(ti.ijk, (2, capacity, slots)).place(self.nbr, self.hist, self.img)
+            # the grid now: cells per axis, and the cell matrix and its inverse
+            self.gdim = ti.Vector.field(dim, ti.i32)
+            self.h, self.hinv = ti.Matrix.field(dim, dim, dtype), ti.Matrix.field(dim, dim, dtype)
+            fb.place(self.gdim, self.h, self.hinv)
+        else:
+            self.img = None
+            fb.dense(ti.ijk, (2, capacity, slots)).place(self.nbr, self.hist)
         self.cur = ti.field(ti.i32)          # which buffer holds the live list
         self.max_count = ti.field(ti.i32)    # largest per-particle count at the last build
         self.n_sorted = ti.field(ti.i32)
         fb.place(self.cur, self.max_count, self.n_sorted)
         self._tree = fb.finalize()
         self.builds = 0
+        if self.any_periodic:
+            self.gdim[None] = self.dims
+
+    def _periodic_cells(self, d: int, width: float) -> int:
+        n = periodic_grid_cells(width, self.cell)
+        if n < MIN_PERIODIC_CELLS:
+            raise ValueError(f"periodic axis {'xyz'[d]}: the cell ({width:.4g} wide) holds "
+                             f"{n} neighbour cells of 2 r_max + skin = {self.cell:.4g}; it needs "
+                             f"at least {MIN_PERIODIC_CELLS} (a larger cell or a smaller skin)")
+        return n
+
+    def set_cell(self, h: np.ndarray, widths: np.ndarray) -> str | None:
+        """Fit the grid to the cell ``h`` before a build (as many cells per periodic
+        axis as fit, up to the allocated number).  Returns why it cannot, or None."""
+        g = list(self.dims)
+        for d in range(self.dim):
+            if self.periodic[d]:
+                n = periodic_grid_cells(widths[d], self.cell)
+                if n < MIN_PERIODIC_CELLS:
+                    return (f"periodic axis {'xyz'[d]}: the cell shrank to {widths[d]:.4g}, "
+                            f"{n} neighbour cells of 2 r_max + skin = {self.cell:.4g}; at least "
+                            f"{MIN_PERIODIC_CELLS} are needed (a larger cell or a smaller skin)")
+                g[d] = min(n, self.dims[d])
+        self.gdim[None] = g
+        self.h[None] = h
+        self.hinv[None] = np.linalg.inv(h)
+        return None
 
     def destroy(self):
         if self._tree is not None:
@@ -69,18 +122,52 @@ class NeighborList:
 
     # ------------------------------------------------------------------ kernels
     @ti.func
+    def grid(self):
+        """Cells per axis now: compile-time constants unless some axis is periodic."""
+        g = ti.Vector(self.dims)
+        if ti.static(self.any_periodic):
+            g = self.gdim[None]
+        return g
+
+    @ti.func
+    def n_cells(self):
+        n = self.ncell
+        if ti.static(self.any_periodic):
+            g = self.gdim[None]
+            n = g[0]
+            for d in ti.static(range(1, self.dim)):
+                n *= g[d]
+        return n
+
+    @ti.func
+    def n_slabs(self):
+        n = self.nslab
+        if ti.static(self.any_periodic):
+            n = self.gdim[None][0]
+        return n
+
+    @ti.func
     def cell_coords(self, x):
         c = ti.Vector([0] * self.dim)
+        g = self.grid()
+        s = x
+        if ti.static(self.any_periodic):   # reduced coordinates, in [0, 1) when wrapped
+            s = self.hinv[None] @ (x - ti.Vector(self.lo_tuple, dt=self.dtype))
         for d in ti.static(range(self.dim)):
-            k = int(ti.floor((x[d] - self.lo[d]) / self.cell))
-            c[d] = ti.max(0, ti.min(self.dims[d] - 1, k))
+            k = 0
+            if ti.static(self.periodic[d]):
+                k = int(ti.floor(s[d] * g[d]))
+            else:
+                k = int(ti.floor((x[d] - self.lo[d]) / self.cell))
+            c[d] = ti.max(0, ti.min(g[d] - 1, k))
         return c
 
     @ti.func
     def linear_index(self, c):
+        g = self.grid()
         idx = c[0]
         for d in ti.static(range(1, self.dim)):
-            idx = idx * self.dims[d] + c[d]
+            idx = idx * g[d] + c[d]
         return idx
 
     @ti.func
@@ -125,10 +212,11 @@ class NeighborList:
         """Counting sort of particles by cell; inactive particles go last (pseudo
         cell ``ncell``).  ``order[k]`` is the current slot of the k-th in cell order."""
         n = p.count[None]
-        for c in range(self.ncell + 2):
+        ncell = self.n_cells()
+        for c in range(ncell + 2):
             self.cell_count[c] = 0
         for i in range(n):
-            c = self.ncell
+            c = ncell
             if p.flags[i] & INACTIVE == 0:
                 c = self.linear_index(self.cell_coords(p.x[i]))
             self.cid[i] = c
@@ -136,18 +224,18 @@ class NeighborList:
         # exclusive prefix sum over cells (serial: cells are few compared with pairs)
         total = 0
         ti.loop_config(serialize=True)
-        for c in range(self.ncell + 1):
+        for c in range(ncell + 1):
             self.cell_start[c] = total
             total += self.cell_count[c]
             self.cell_count[c] = 0
-        self.cell_start[self.ncell + 1] = total
+        self.cell_start[ncell + 1] = total
         for i in range(n):
             c = self.cid[i]
             k = self.cell_start[c] + ti.atomic_add(self.cell_count[c], 1)
             self.order[k] = i
         # sort each cell by slot: the atomic scatter order is not deterministic,
         # the summation order of forces must be
-        for c in range(self.ncell + 1):
+        for c in range(ncell + 1):
             a = self.cell_start[c]
             b = self.cell_start[c + 1]
             for k in range(a + 1, b):
@@ -157,10 +245,11 @@ class NeighborList:
                     self.order[m + 1] = self.order[m]
                     m -= 1
                 self.order[m + 1] = key
-        per_slab = self.ncell // self.nslab
-        for s in range(self.nslab + 1):
+        nslab = self.n_slabs()
+        per_slab = ncell // nslab
+        for s in range(nslab + 1):
             self.slab_start[s] = self.cell_start[s * per_slab]
-        self.n_sorted[None] = self.cell_start[self.ncell]
+        self.n_sorted[None] = self.cell_start[ncell]
 
     @ti.func
     def permute_body(self, p: ti.template()):
@@ -214,23 +303,40 @@ class NeighborList:
                 xi = p.x[i]
                 ri = p.radius[i]
                 ci = self.cell_coords(xi)
+                g = self.grid()
                 for off in ti.static(self.stencil):
                     cc = ci + ti.Vector(off)
                     inside = True
+                    code = self.zero_image   # past a periodic face: wrap, note the image
+                    shift = ti.Vector.zero(self.dtype, self.dim)
                     for d in ti.static(range(self.dim)):
-                        if cc[d] < 0 or cc[d] >= self.dims[d]:
+                        if ti.static(self.periodic[d]):
+                            k = 0
+                            if cc[d] < 0:
+                                k = -1
+                            elif cc[d] >= g[d]:
+                                k = 1
+                            cc[d] -= k * g[d]
+                            code += k * 3 ** d
+                            for e in ti.static(range(self.dim)):
+                                shift[e] += k * self.h[None][e, d]
+                        elif cc[d] < 0 or cc[d] >= g[d]:
                             inside = False
                     if inside:
                         c = self.linear_index(cc)
                         for j in range(self.cell_start[c], self.cell_start[c + 1]):
                             if ti.static(off[0] == 1) or j > i:
                                 dx = p.x[j] - xi
+                                if ti.static(self.any_periodic):
+                                    dx += shift
                                 reach = ri + p.radius[j] + self.skin
                                 if dx.dot(dx) < reach * reach:
                                     if cnt < self.slots:
                                         self.nbr[nb, i, cnt] = j
                                         self.hist[nb, i, cnt] = self.lookup_history(
                                             law, ob, oi, self.order[j])
+                                        if ti.static(self.any_periodic):
+                                            self.img[nb, i, cnt] = code
                                     cnt += 1
                 p.x0[i] = xi
                 # walls within reach: the step only visits these
@@ -268,10 +374,14 @@ class NeighborList:
         return int(self.max_count[None]) > self.slots
 
     def export(self) -> dict:
-        """The live list as numpy (for regrowth, checkpoints and analysis)."""
+        """The live list as numpy (for regrowth, checkpoints and analysis); with a
+        periodic axis also the partners' image codes (``img``, rebuilt at each build)."""
         b = int(self.cur[None])
-        return {"cnt": self.cnt.to_numpy()[b], "nbr": self.nbr.to_numpy()[b],
-                "hist": self.hist.to_numpy()[b]}
+        out = {"cnt": self.cnt.to_numpy()[b], "nbr": self.nbr.to_numpy()[b],
+               "hist": self.hist.to_numpy()[b]}
+        if self.any_periodic:
+            out["img"] = self.img.to_numpy()[b]
+        return out
 
     def import_previous(self, data: dict, n: int):
         """Seed the *previous* buffer with an exported list so the next build carries

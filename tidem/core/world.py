@@ -5,6 +5,9 @@ particle loop (wall contacts, gravity, damping, centred-difference update, guard
 On the CPU the pair loop runs even x-slabs then odd x-slabs, each slab a task
 writing both partners' forces with plain stores (no atomics, deterministic);
 on a GPU it runs one thread per particle with atomic adds.
+
+A periodic axis makes the domain's extent along it a periodic cell (cell.py),
+which may deform at a prescribed velocity gradient.
 """
 
 import math
@@ -16,6 +19,7 @@ import taichi as ti
 
 from .. import backend
 from . import spin
+from .cell import Cell, cell_widths, image_vectors_np, periodic_pairs_np
 from .contact import damping_ratio_from_restitution, law_class, make_law, max_normal_stiffness
 from .neighbors import NeighborList
 from .state import (CYLINDER, FACET, FIXED, INACTIVE, NO_ROTATION, OUT_OF_DOMAIN, PLANE,
@@ -141,6 +145,13 @@ class World:
     >>> w.add_particles(xyz, radii, material="grain")
     >>> w.add_box((0, 0, 0), (1, 1, 1))
     >>> w.run(time=0.1)
+
+    ``periodic=True`` (or one flag per axis) makes the domain along those axes a
+    periodic cell: no walls needed, particles re-enter on the other side, contacts
+    act through the faces.  ``set_cell_strain_rate`` / ``set_cell_velocity_gradient``
+    deform it; ``cell_size()``, ``cell_matrix()`` and ``stress()`` (Love-Weber) measure
+    it.  Walls have no periodic images, and with gravity along a periodic axis the
+    potential energy is not defined.
     """
 
     def __init__(self, dim: int = 3, domain=None, gravity=None, dt: float | None = None,
@@ -148,7 +159,7 @@ class World:
                  viscous_damping: float = 0.0, precision: str = "f64", contact: str = "linear",
                  track_energy: bool = True, capacity: int = 1024, arch: str | None = None,
                  seed: int | None = None, neighbor_slots: int | None = None,
-                 pair_loop: str = "auto", max_radius: float | None = None):
+                 pair_loop: str = "auto", max_radius: float | None = None, periodic=False):
         if dim not in (2, 3):
             raise ValueError(f"dim must be 2 or 3, got {dim}")
         self.arch = backend.init(arch=arch, seed=seed)
@@ -169,6 +180,17 @@ class World:
         self.hi = np.asarray(domain[1], float).reshape(dim)
         if np.any(self.hi <= self.lo):
             raise ValueError(f"domain hi {self.hi} must exceed lo {self.lo} on every axis")
+        # periodic axes: the domain along them is a periodic cell (PFC periodic space,
+        # YADE Cell); compiled in, so a world's periodicity is fixed at creation
+        per = np.broadcast_to(np.asarray(periodic, bool), (dim,)) if np.ndim(periodic) == 0 \
+            else np.asarray(periodic, bool)
+        if per.shape != (dim,):
+            raise ValueError(f"periodic must be one flag or {dim} flags, got {periodic!r}")
+        self.periodic = tuple(bool(p) for p in per)
+        self.any_periodic = any(self.periodic)
+        self.C = Cell(dim, self.dtype, self.lo, self.hi - self.lo, self.periodic) \
+            if self.any_periodic else None
+        self._cell_speed = 0.0   # bound on how fast an image moves (cell.Cell.speed)
         g = gravity if gravity is not None else ([0.0, -9.81] if dim == 2 else [0.0, 0.0, -9.81])
         self.gravity = np.asarray(g, float).reshape(dim)
         self.dt_user = dt
@@ -446,6 +468,10 @@ class World:
         for s in range(ti.min(nb.cnt[b, i], nb.slots)):
             j = nb.nbr[b, i, s]
             dx = p.x[j] - xi
+            dv = ti.Vector.zero(self.dtype, self.dim)   # the partner image's velocity shift
+            if ti.static(self.any_periodic):
+                shift, dv = self.C.image(nb.img[b, i, s])
+                dx += shift
             rj = p.radius[j]
             rs = ri + rj
             d2 = dx.dot(dx)
@@ -456,6 +482,8 @@ class World:
                 rci = ri - 0.5 * delta
                 rcj = rj - 0.5 * delta
                 vrel = (p.v[j] + cross_wr(p.w[j], -rcj * n)) - (vi + cross_wr(wi, rci * n))
+                if ti.static(self.any_periodic):
+                    vrel += dv
                 mj = p.mass[j]
                 m_eff = mi * mj / (mi + mj)
                 F, h, es, ed = law.force(mati, p.material[j], ri, rj, m_eff, delta, n, vrel, dt,
@@ -478,6 +506,8 @@ class World:
                     if h[self.dim] != 0.0:   # separated this step: book the dashpot's last work
                         n = dx / ti.sqrt(d2)
                         vn = (p.v[j] - vi).dot(n)
+                        if ti.static(self.any_periodic):
+                            vn += dv.dot(n)
                         e_damp += law.separation_dissipation(h, vn, dt)
                 nb.hist[b, i, s] = ti.Vector.zero(self.dtype, nb.hist_size)
         if ti.static(atomic):
@@ -564,18 +594,25 @@ class World:
             if flags & FIXED == 0:
                 v_new = v
                 if flags & VELOCITY == 0:
+                    # damping acts on the velocity relative to the deforming cell's affine
+                    # field (as YADE's NewtonIntegrator), not on the imposed deformation
+                    vf = v
+                    if ti.static(self.any_periodic):
+                        vf = v - self.C.affine_velocity(x)
                     F += m * self.E.gravity[None]
                     if ti.static(self.viscous_damping > 0.0):
-                        F -= self.E.viscous[None] * m * v
+                        F -= self.E.viscous[None] * m * vf
                     # PFC local non-viscous damping: each component opposes its velocity
-                    Fd = -alpha * ti.abs(F) * ti.math.sign(v)
+                    Fd = -alpha * ti.abs(F) * ti.math.sign(vf)
                     v_new = v + (F + Fd) * (dt / m)
                     if ti.static(self.track_energy):
                         vm = 0.5 * (v + v_new)
+                        if ti.static(self.any_periodic):
+                            vm -= v - vf
                         ti.atomic_add(self.E.acc[E_LOCAL], -Fd.dot(vm) * dt)
                         if ti.static(self.viscous_damping > 0.0):
                             ti.atomic_add(self.E.acc[E_VISCOUS],
-                                          self.E.viscous[None] * m * v.dot(vm) * dt)
+                                          self.E.viscous[None] * m * vf.dot(vm) * dt)
                 x_new = x + v_new * dt
                 if flags & NO_ROTATION == 0:
                     Td = -alpha * ti.abs(T) * ti.math.sign(w)
@@ -597,8 +634,9 @@ class World:
                 p.v[i] = v_new
                 outside = False
                 for d in ti.static(range(self.dim)):
-                    if x_new[d] < self.E.lo[None][d] or x_new[d] > self.E.hi[None][d]:
-                        outside = True
+                    if ti.static(not self.periodic[d]):   # a periodic axis wraps instead
+                        if x_new[d] < self.E.lo[None][d] or x_new[d] > self.E.hi[None][d]:
+                            outside = True
                 if outside and flags & OUT_OF_DOMAIN == 0:
                     p.flags[i] = flags | OUT_OF_DOMAIN
                     ti.atomic_add(self.E.n_out[None], 1)
@@ -628,11 +666,18 @@ class World:
             wl.force[par, k] = ti.Vector.zero(self.dtype, self.dim)
             wl.contacts[par, k] = 0
         if ti.static(self.coloured):
-            for colour in ti.static(range(2)):
+            nslab = nb.n_slabs()
+            paired = nslab   # slabs of the two colours
+            if ti.static(self.periodic[0]):
+                # a ring of slabs: the last writes into slab 0, so an odd ring's last
+                # slab is a third colour of its own
+                paired = nslab - nslab % 2
+            for colour in ti.static(range(3 if self.periodic[0] else 2)):
                 ti.loop_config(block_dim=SLAB_BLOCK)
-                for t in range(((nb.nslab - colour + 1) // 2) * SLAB_BLOCK):
+                for t in range((((paired - colour + 1) // 2) if ti.static(colour < 2)
+                                else nslab - paired) * SLAB_BLOCK):
                     if t % SLAB_BLOCK == 0:
-                        s = 2 * (t // SLAB_BLOCK) + colour
+                        s = 2 * (t // SLAB_BLOCK) + colour if ti.static(colour < 2) else paired
                         for i in range(nb.slab_start[s], nb.slab_start[s + 1]):
                             self._pair_forces(p, nb, law, i, b, dt, False)
         else:
@@ -644,6 +689,8 @@ class World:
         for k in range(wl.count[None]):
             wl.p[k] = wl.p[k] + wl.vel[k] * dt
             wl.radius[k] = wl.radius[k] + wl.radial_vel[k] * dt
+        if ti.static(self.any_periodic):
+            self.C.advance(dt)
         self.E.parity[None] = 1 - par
 
     @ti.func
@@ -680,6 +727,9 @@ class World:
                 for s in range(ti.min(nb.cnt[b, i], nb.slots)):
                     j = nb.nbr[b, i, s]
                     dx = p.x[j] - xi
+                    if ti.static(self.any_periodic):
+                        shift, dv = self.C.image(nb.img[b, i, s])
+                        dx += shift
                     delta = ri + p.radius[j] - dx.norm()
                     if delta > 0.0:
                         es += law.strain_energy(p.material[i], p.material[j], ri, p.radius[j],
@@ -698,6 +748,34 @@ class World:
                             es += law.strain_energy(p.material[i], wl.material[k], ri, 0.0, delta, h)
                 ti.atomic_add(self.E.now[2], es)
                 ti.atomic_add(self.E.now[3], -p.mass[i] * self.E.gravity[None].dot(xi))
+
+    @ti.func
+    def _wrap_body(self, p: ti.template()):
+        """Particles that left the periodic cell re-enter it on the other side (at a
+        rebuild: until then the image stored with each pair keeps forces right)."""
+        for i in range(p.count[None]):
+            if p.flags[i] & INACTIVE == 0:
+                p.x[i] = self.C.wrapped(p.x[i])
+
+    @ti.func
+    def _retarget_body(self, p: ti.template(), lg):
+        """A new velocity gradient: the cell velocity becomes ``L H`` and each free
+        particle takes the change of the affine field at its position (YADE's
+        homothetic velocity resize).  Returns the cell speed bound (Cell.speed)."""
+        C = self.C
+        hdot = lg @ C.h[None]
+        dl = lg - C.laff[None]
+        C.hdot[None] = hdot
+        C.laff[None] = lg
+        C.dl[None] = dl
+        speed = 0.0
+        for a, b in ti.static(ti.ndrange(self.dim, self.dim)):
+            speed += ti.abs(hdot[a, b])
+        lo = ti.Vector(C.lo, dt=self.dtype)
+        for i in range(p.count[None]):
+            if p.flags[i] & (INACTIVE | FIXED | VELOCITY) == 0:
+                p.v[i] = p.v[i] + dl @ (p.x[i] - lo)
+        return speed
 
     def _kernels(self) -> dict:
         """Argument-free kernels bound to this world's current containers.
@@ -724,11 +802,19 @@ class World:
 
         @ti.kernel
         def build():
+            if ti.static(world.any_periodic):
+                world._wrap_body(P)
             N.sort_body(P)
             N.permute_body(P)
             N.list_body(P, L, W)
 
         self._kernel_cache = {"step": step, "check": check, "energy": energy, "build": build}
+        if self.any_periodic:
+            @ti.kernel
+            def retarget(lg: ti.types.matrix(self.dim, self.dim, self.dtype)) -> ti.f64:
+                return world._retarget_body(P, lg)
+
+            self._kernel_cache["retarget"] = retarget
         self._kernel_key = key
         return self._kernel_cache
 
@@ -756,9 +842,13 @@ class World:
         n = self.P.n
         x = self.P.x.to_numpy()[:n]
         r = self.P.radius.to_numpy()[:n]
-        # full neighbour counts (self excluded) without materialising the pairs
-        counts = cKDTree(x).query_ball_point(x, 2.0 * float(r.max()) + skin,
-                                             return_length=True) - 1
+        reach = 2.0 * float(r.max()) + skin
+        if self.any_periodic:   # neighbours through the cell's faces count too
+            a, b, _, _ = periodic_pairs_np(x, self.lo, self.C.matrix(), self.periodic, reach)
+            counts = np.bincount(np.concatenate([a, b]), minlength=n)
+        else:
+            # full neighbour counts (self excluded) without materialising the pairs
+            counts = cKDTree(x).query_ball_point(x, reach, return_length=True) - 1
         # the half list holds up to ~0.85 of the busiest particle's neighbours
         return int(max(10, math.ceil(0.75 * counts.max()) + 3))
 
@@ -770,17 +860,34 @@ class World:
         slots = max(slots, 10)   # the rebuild stages a particle's state in its slots
         if self.N is not None:
             self.N.destroy()
-        self.N = NeighborList(self.dim, capacity, slots, self.P.hist_size, self.dtype,
-                              self.lo, self.hi, cell, skin)
+        hi = self.hi
+        if self.any_periodic:   # a periodic axis: the grid spans the cell as it is now
+            widths = cell_widths(self.C.matrix())
+            hi = np.where(self.periodic, self.lo + widths, self.hi)
+        try:
+            self.N = NeighborList(self.dim, capacity, slots, self.P.hist_size, self.dtype,
+                                  self.lo, hi, cell, skin, periodic=self.periodic)
+        except ValueError as err:
+            self.N = None
+            raise SimulationError(str(err)) from None
         self._r_max_listed = rmax
         if carry is not None:
             self.N.import_previous(carry, n)
+
+    def _fit_grid_to_cell(self):
+        """Fit the neighbour grid to the periodic cell as it is now (it deforms)."""
+        h = self.C.matrix()
+        why = self.N.set_cell(h, cell_widths(h))
+        if why is not None:
+            raise SimulationError(f"step {self.step_count}: {why}")
 
     def _rebuild(self):
         if self.N is None or self.N.capacity != self.P.capacity or \
                 self._cell_and_skin()[0] > self.N.cell:
             carry = self.N.export() if self.N is not None and self.N.builds else None
             self._replace_neighbor_list(self.P.capacity, carry, self.P.n)
+        if self.any_periodic:
+            self._fit_grid_to_cell()
         self._kernels()["build"]()
         self.N.builds += 1
         self._wall_travel = 0.0
@@ -790,6 +897,8 @@ class World:
             carry = self.N.previous_in_current_order(self.P.n)
             new_slots = int(math.ceil(need * 1.25)) + 2
             self._replace_neighbor_list(self.P.capacity, carry, self.P.n, slots=new_slots)
+            if self.any_periodic:
+                self._fit_grid_to_cell()
             self._kernels()["build"]()
             self.N.builds += 1
         self._dirty_list = False
@@ -862,7 +971,8 @@ class World:
                 step()
             self.step_count += chunk
             self.time += chunk * self.dt
-            wall_speed = self._max_wall_speed()
+            # an image pair also closes in as the cell deforms: count the cell's travel
+            wall_speed = self._max_wall_speed() + self._cell_speed
             self._wall_travel += chunk * self.dt * wall_speed
             if bar is not None:
                 bar.update(chunk)
@@ -1025,8 +1135,13 @@ class World:
         if len(x) < 2:
             return {"i": np.zeros(0, int), "j": np.zeros(0, int), "overlap": np.zeros(0),
                     "normal": np.zeros((0, self.dim))}
-        pairs = cKDTree(x).query_pairs(2.0 * float(r.max()), output_type="ndarray")
-        d = x[pairs[:, 1]] - x[pairs[:, 0]]
+        if self.any_periodic:   # through the nearest image (branch vectors x_j + H k - x_i)
+            a, b, d, _ = periodic_pairs_np(x, self.lo, self.C.matrix(), self.periodic,
+                                           2.0 * float(r.max()))
+            pairs = np.stack([a, b], axis=1)
+        else:
+            pairs = cKDTree(x).query_pairs(2.0 * float(r.max()), output_type="ndarray")
+            d = x[pairs[:, 1]] - x[pairs[:, 0]]
         dist = np.linalg.norm(d, axis=1)
         ov = r[pairs[:, 0]] + r[pairs[:, 1]] - dist
         sel = ov > 0
@@ -1039,8 +1154,9 @@ class World:
 
         Pairs: ids ``i``, ``j``, ``normal`` (unit, i to j), ``branch`` (x_j - x_i),
         ``point`` (contact point), ``force`` (exerted by i on j, so compression
-        gives ``force . normal > 0``).  With ``walls``, the particle-wall contacts:
-        ``wall_particle``, ``wall``, ``wall_normal`` (particle to wall),
+        gives ``force . normal > 0``), ``image`` (integer cell image k of j: the
+        branch is ``x_j + H k - x_i``; zero without periodic axes).  With ``walls``,
+        the particle-wall contacts: ``wall_particle``, ``wall``, ``wall_normal`` (particle to wall),
         ``wall_point``, ``wall_force`` (exerted by the particle on the wall)."""
         self._prepare()
         from .contact import pair_table
@@ -1058,17 +1174,21 @@ class World:
         oth = nb["nbr"][own, sl].astype(np.int64)
         h = nb["hist"][own, sl]
         d = x[oth] - x[own]
+        if self.any_periodic:   # the partner's image stored with the pair
+            img = image_vectors_np(nb["img"][own, sl], self.dim)
+            d = d + img @ self.C.matrix().T
         dist = np.linalg.norm(d, axis=1)
         delta = r[own] + r[oth] - dist
         sel = delta > 0
         own, oth, h, d, dist, delta = own[sel], oth[sel], h[sel], d[sel], dist[sel], delta[sel]
+        img = img[sel] if self.any_periodic else np.zeros((len(own), self.dim), int)
         nrm = d / dist[:, None]
         tab = pair_table(self.materials)
         cls = law_class(self.contact_model)
         f_own = cls.stored_force_np(tab, mat[own], mat[oth], r[own], r[oth], delta, nrm, h)
         out = {"i": pid[own], "j": pid[oth], "normal": nrm, "branch": d,
                "point": x[own] + (r[own] - 0.5 * delta)[:, None] * nrm, "force": -f_own,
-               "overlap": delta}
+               "overlap": delta, "image": img}
         if walls:
             wid = self.P.wall_id.to_numpy()[:n]
             wh = self.P.wall_hist.to_numpy()[:n]
@@ -1119,6 +1239,72 @@ class World:
                 return
         self._dirty_law = True
 
+    # ================================================================ periodic cell
+    def _need_cell(self, what: str):
+        if not self.any_periodic:
+            raise ValueError(f"{what}: this world has no periodic axis (World(periodic=...))")
+
+    def cell_matrix(self) -> np.ndarray:
+        """The cell's base vectors as columns (``H``); a non-periodic axis holds
+        the domain extent."""
+        self._need_cell("cell_matrix")
+        return self.C.matrix()
+
+    def cell_size(self) -> np.ndarray:
+        """Size of the cell along each axis (the diagonal of ``H``; the box edges
+        of an unsheared cell)."""
+        return np.diag(self.cell_matrix()).copy()
+
+    def cell_volume(self) -> float:
+        """Volume of the cell (2D: area times unit thickness)."""
+        return float(abs(np.linalg.det(self.cell_matrix())))
+
+    def cell_velocity_gradient(self) -> np.ndarray:
+        """The affine velocity gradient ``dH/dt H^-1`` now."""
+        self._need_cell("cell_velocity_gradient")
+        return self.C.laff.to_numpy()
+
+    def set_cell_velocity_gradient(self, gradient):
+        """Deform the periodic cell at the velocity gradient ``L`` (dim x dim, L[a, b]
+        = dv_a / dx_b; e.g. simple shear L[0, 1] = shear rate): the cell velocity
+        becomes ``dH/dt = L H`` and stays so until the next setting, and every free
+        particle receives the change of the affine velocity ``L (x - lo)`` (see cell.py
+        for why).  Only entries between periodic axes may be non-zero."""
+        self._need_cell("set_cell_velocity_gradient")
+        lg = np.asarray(gradient, float)
+        if lg.shape != (self.dim, self.dim) or not np.all(np.isfinite(lg)):
+            raise ValueError(f"set_cell_velocity_gradient: need a finite {self.dim}x{self.dim} "
+                             f"matrix, got shape {lg.shape}")
+        self.C.check_gradient(lg, "set_cell_velocity_gradient")
+        if self.P is not None and self.P.n > 0:
+            self._prepare()
+            self._cell_speed = float(self._kernels()["retarget"](lg))
+        else:
+            self.C.set_velocity_gradient(lg)
+            self._cell_speed = self.C.speed()
+
+    def set_cell_strain_rate(self, rates):
+        """Strain rate per axis (1/s, negative shrinks), from the cell as it is now:
+        ``set_cell_velocity_gradient(diag(rates))``."""
+        r = np.broadcast_to(np.asarray(rates, float), (self.dim,))
+        self.set_cell_velocity_gradient(np.diag(r))
+
+    def stress(self, walls: bool = True) -> np.ndarray:
+        """Love-Weber mean stress in the cell, compression positive:
+        ``sigma = (1/V) sum_c f_c (x) l_c`` over pair contacts (f exerted by i on j,
+        l = x_j + H k - x_i through the stored image; Christoffersen et al. 1981,
+        as YADE's ``getStress``), plus, with ``walls``, ``f_w (x) (x_c - x_p)`` for
+        the force f_w a particle puts on a wall at the contact point x_c.  V is the
+        cell volume (2D: area, unit thickness); a non-periodic axis counts with its
+        domain extent.  Elastic forces only (quasi-static stress)."""
+        c = self.contact_forces(walls=walls)
+        sig = np.einsum("ca,cb->ab", c["force"], c["branch"])
+        if walls and len(c.get("wall_force", ())):
+            x = self.positions[c["wall_particle"]]
+            sig += np.einsum("ca,cb->ab", c["wall_force"], c["wall_point"] - x)
+        vol = self.cell_volume() if self.any_periodic else float(np.prod(self.hi - self.lo))
+        return sig / vol
+
     def coordination_number(self) -> float:
         c = self.contacts()
         return 2.0 * len(c["i"]) / max(1, self.n)
@@ -1151,6 +1337,8 @@ class World:
         d["wall_radius"] = self.W.radius.to_numpy()[: len(self.wall_specs)] if self.W else np.zeros(0)
         d["energy_acc"] = self.E.acc.to_numpy()
         d["clock"] = np.array([self.step_count, self.time])
+        if self.any_periodic:
+            d["cell_h"], d["cell_hdot"] = self.C.matrix(), self.C.velocity()
         return d
 
     def load_state(self, d: dict):
@@ -1170,6 +1358,9 @@ class World:
             self.wall_specs[k]["point"] = d["wall_p"][k]
         self.E.acc.from_numpy(np.asarray(d["energy_acc"], np.float64))
         self.step_count, self.time = int(d["clock"][0]), float(d["clock"][1])
+        if self.any_periodic and "cell_h" in d:
+            self.C.load(np.asarray(d["cell_h"], float), np.asarray(d["cell_hdot"], float))
+            self._cell_speed = self.C.speed()
         carry = {k[3:]: d[k] for k in ("nb_cnt", "nb_nbr", "nb_hist")} if "nb_cnt" in d else None
         self._dirty_dt = True
         if self._list_fits(carry):
@@ -1217,7 +1408,7 @@ class World:
 
     def destroy(self):
         """Free this world's Taichi memory."""
-        for obj in (self.P, self.W, self.N, self.law, self.E):
+        for obj in (self.P, self.W, self.N, self.law, self.E, self.C):
             if obj is not None:
                 obj.destroy()
         self.P = self.W = self.N = self.law = None

@@ -1,0 +1,204 @@
+"""Element test in a periodic cell: isotropic compression, then biaxial (2D) or
+triaxial (3D) shear at a constant axial strain rate with the lateral stresses
+held by a servo (YADE's PeriTriaxController; PFC's periodic vessel).
+
+No walls: the cell's strain rates are the controls, and the measured stress is the
+Love-Weber stress of the contacts (``World.stress``).  Stresses and strains are
+compression positive.
+
+The servo sets, on each stress-controlled axis d, the strain rate that would close
+the stress error within a response time T if the packing deformed affinely:
+
+    rate_d = (sigma_d - target_d) / (K_d T),   K_d = (1/V) sum_c k_c (n_d l_d)^2
+
+with k_c = f_n / overlap the contact's secant normal stiffness and l the branch
+vector (the affine normal-spring stiffness of sigma_dd against the strain along
+d).  Real packings are softer than affine, so the estimate errs on the slow side:
+the stress approaches its target in T or more.  The rate is
+capped so that the inertial number ``rate d sqrt(rho / target)`` stays below
+``inertial_number`` (quasi-static shearing, GDR MiDi 2004).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class PeriodicCellTest:
+    """Two phases on a world periodic along every axis, with no gravity:
+
+    ``compress()``: every axis servoed to ``confining`` until the stress is within
+    ``stress_tolerance`` of it and the packing is in equilibrium (mean unbalanced
+    force over mean contact force below ``unbalanced_tolerance``);
+    ``shear(axial_strain)``: the ``axis`` shortens at ``axial_strain_rate`` (true
+    strain rate) while the other axes keep ``confining``.
+
+    ``history`` gets a record every ``record_every`` steps: phase, step, time,
+    axial and volumetric strain (logarithmic, from the start of the phase),
+    sigma (the diagonal), sigma1 (axial), sigma3 (mean lateral), p, q = sigma1 -
+    sigma3, stress ratio q / p, mobilised friction (sigma1 - sigma3)/(sigma1 +
+    sigma3), coordination number, unbalanced force ratio, cell size.
+    """
+
+    def __init__(self, world, confining: float, axial_strain_rate: float = 0.01,
+                 axis: int = -1, inertial_number: float = 1e-3,
+                 max_strain_rate: float | None = None, servo_every: int = 50,
+                 response_servos: float = 10.0, stress_tolerance: float = 0.005,
+                 unbalanced_tolerance: float = 0.01, record_every: int | None = None):
+        if not (world.any_periodic and all(world.periodic)):
+            raise ValueError("PeriodicCellTest: the world must be periodic along every axis "
+                             "(World(periodic=True))")
+        if np.any(world.gravity != 0.0):
+            raise ValueError("PeriodicCellTest: gravity must be zero in a periodic element test")
+        if not confining > 0:
+            raise ValueError(f"PeriodicCellTest: confining stress must be > 0, got {confining}")
+        if not axial_strain_rate > 0:
+            raise ValueError("PeriodicCellTest: axial_strain_rate must be > 0 (compression)")
+        if servo_every < 1:
+            raise ValueError("PeriodicCellTest: servo_every must be >= 1 step")
+        self.w = world
+        self.dim = world.dim
+        self.axis = range(self.dim)[axis]
+        self.lateral = [d for d in range(self.dim) if d != self.axis]
+        self.confining = float(confining)
+        self.axial_rate = float(axial_strain_rate)
+        self.inertial_number = float(inertial_number)
+        self.rate_cap = None if max_strain_rate is None else float(max_strain_rate)
+        self.servo_every = int(servo_every)
+        self.response_servos = float(response_servos)
+        self.stress_tolerance = float(stress_tolerance)
+        self.unbalanced_tolerance = float(unbalanced_tolerance)
+        self.record_every = int(record_every or 10 * self.servo_every)
+        self.phase = "compress"
+        self.history: list[dict] = []
+        self._origin = None                 # cell size at the start of the phase
+        self._last_record = None
+
+    # ------------------------------------------------------------------ measures
+    def measure(self) -> dict:
+        """Stress, servo stiffness, coordination and unbalanced force of the packing now."""
+        w = self.w
+        c = w.contact_forces(walls=False)
+        vol = w.cell_volume()
+        f, l, n = c["force"], c["branch"], c["normal"]
+        sigma = np.einsum("ca,cb->ab", f, l) / vol          # Love-Weber, as World.stress
+        fn = np.einsum("ca,ca->c", f, n)
+        k = np.where(c["overlap"] > 0, fn / np.maximum(c["overlap"], 1e-300), 0.0)
+        stiff = (k[:, None] * (n * l) ** 2).sum(axis=0) / vol
+        net = np.zeros((w.n, self.dim))
+        np.add.at(net, c["j"], f)
+        np.add.at(net, c["i"], -f)
+        mean_contact = np.linalg.norm(f, axis=1).mean() if len(f) else 0.0
+        unbalanced = (np.linalg.norm(net, axis=1).mean() / mean_contact) if mean_contact > 0 \
+            else np.inf
+        return {"sigma": sigma, "stiffness": stiff, "coordination": 2.0 * len(f) / max(1, w.n),
+                "unbalanced": float(unbalanced)}
+
+    def max_strain_rate(self) -> float:
+        """The servo's largest strain rate: as given, or at the inertial number
+        limit I d^-1 sqrt(p / rho)."""
+        if self.rate_cap is not None:
+            return self.rate_cap
+        w = self.w
+        r = w.radii
+        vol = r ** 3 * 4.0 / 3.0 * np.pi if self.dim == 3 else np.pi * r ** 2
+        rho = w.masses.sum() / vol.sum()
+        return self.inertial_number / (2.0 * r.mean()) * np.sqrt(self.confining / rho)
+
+    def _servo_rate(self, d: int, m: dict) -> float:
+        cap = self._cap
+        err = m["sigma"][d, d] - self.confining
+        response = self.response_servos * self.servo_every * self.w.dt
+        k = m["stiffness"][d]
+        rate = err / (k * response) if k > 0 else np.sign(err) * cap
+        return float(np.clip(rate, -cap, cap))
+
+    # ------------------------------------------------------------------ protocol
+    def compress(self, max_steps: int = 1_000_000) -> bool:
+        """Isotropic compression to the confining stress; True once there (stress
+        within tolerance and the packing in equilibrium), False at ``max_steps``."""
+        self._enter("compress")
+        done = self._loop(max_steps, self._compress_rates)
+        self.w.set_cell_strain_rate(np.zeros(self.dim))   # the cell stops either way
+        return done
+
+    def shear(self, axial_strain: float, max_steps: int = 10_000_000) -> bool:
+        """Axial compression to ``axial_strain`` (logarithmic) at the constant axial
+        strain rate, lateral stresses held; True when the strain is reached."""
+        self._enter("shear")
+        self._target_strain = float(axial_strain)
+        done = self._loop(max_steps, self._shear_rates)
+        self.w.set_cell_strain_rate(np.zeros(self.dim))
+        if done:
+            self.phase = "done"
+        return done
+
+    def _enter(self, phase: str):
+        self.phase = phase
+        self._cap = self.max_strain_rate()
+        self._origin = self.w.cell_size()
+        self._last_record = None
+
+    def _compress_rates(self, m: dict):
+        s = np.diag(m["sigma"])
+        close = np.all(np.abs(s / self.confining - 1.0) < self.stress_tolerance)
+        if close and m["unbalanced"] < self.unbalanced_tolerance:
+            return None
+        return [self._servo_rate(d, m) for d in range(self.dim)]
+
+    def _shear_rates(self, m: dict):
+        if self.strains()[0] >= self._target_strain:
+            return None
+        rates = [self._servo_rate(d, m) for d in range(self.dim)]
+        rates[self.axis] = -self.axial_rate
+        return rates
+
+    def _loop(self, max_steps: int, rates_of) -> bool:
+        w = self.w
+        end = w.step_count + int(max_steps)
+        while True:
+            m = self.measure()
+            self._record(m)
+            rates = rates_of(m)
+            if rates is None:
+                self._record(m, force=True)
+                return True
+            if w.step_count >= end:
+                return False
+            w.set_cell_strain_rate(rates)
+            w.run(steps=self.servo_every)
+
+    # ------------------------------------------------------------------ records
+    def strains(self) -> tuple[float, float]:
+        """Axial and volumetric strain (logarithmic, compression positive) since
+        the start of the current phase."""
+        size = self.w.cell_size()
+        eps = np.log(self._origin / size)
+        return float(eps[self.axis]), float(eps.sum())
+
+    def _record(self, m: dict, force: bool = False):
+        w = self.w
+        if self._last_record == w.step_count or (
+                not force and self._last_record is not None
+                and w.step_count - self._last_record < self.record_every):
+            return
+        self._last_record = w.step_count
+        s = np.diag(m["sigma"]).copy()
+        s1 = float(s[self.axis])
+        s3 = float(s[self.lateral].mean())
+        p = float(s.mean())
+        ea, ev = self.strains()
+        self.history.append({
+            "phase": self.phase, "step": w.step_count, "time": w.time, "axial_strain": ea,
+            "volumetric_strain": ev, "sigma": s, "sigma1": s1, "sigma3": s3, "p": p,
+            "q": s1 - s3, "stress_ratio": (s1 - s3) / p if p > 0 else np.nan,
+            "mobilised_friction": (s1 - s3) / (s1 + s3) if s1 + s3 > 0 else np.nan,
+            "coordination": m["coordination"], "unbalanced": m["unbalanced"],
+            "cell_size": w.cell_size()})
+
+    def history_arrays(self, phase: str | None = None) -> dict:
+        """The history as numpy arrays (one per key), optionally of one phase."""
+        rows = [h for h in self.history if phase is None or h["phase"] == phase]
+        if not rows:
+            return {}
+        return {k: np.array([h[k] for h in rows]) for k in rows[0]}
