@@ -1,7 +1,7 @@
-"""Regenerate docs/case_format.md from the case schema (python scripts/make_case_docs.py)."""
+"""Regenerate docs/case_format.md from the case schemas (python scripts/make_case_docs.py)."""
 from pathlib import Path
 
-from tidem.io import CASE_SCHEMA, schema_docs
+from tidem.io import CASE_SCHEMA, LAB_CASE_SCHEMA, schema_docs
 
 HEADER = """# Case file format
 
@@ -12,16 +12,34 @@ Any value can be replaced from the command line with `--set key.path=value`
 (e.g. `--set materials[0].friction=0.3`), and the `smoke:` section holds overrides, in the same
 dotted form, that `--smoke` applies for a small, quick run.
 
+There are two kinds of case: a simulation case (`walls`, `particles`, `run`: below) and a
+lab test case (a `test:` section: [further down](#lab-test-cases)).
+
 The built-in cases in `tidem/data/cases/` are complete examples.
 
 This file is generated from the schema by `scripts/make_case_docs.py`; do not edit it by hand.
+
+## Simulation cases
+
+"""
+
+LAB_HEADER = """
+## Lab test cases
+
+A case with a `test:` section runs a lab test instead: `specimen` says how the sample is made
+(its cell, size, size distribution, porosity or particle count, densification), `test` which test
+runs and its parameters, `output` what is recorded. The materials are those above. A list of
+confining pressures (`test.sigma3: [100e3, 200e3]`) runs one test per pressure on the same
+sample and plots the curves together. Outputs, the phases of each test and the equations of its
+measures: [docs/lab/](lab/README.md).
 
 """
 
 
 def main() -> None:
     target = Path(__file__).resolve().parent.parent / "docs" / "case_format.md"
-    target.write_text(HEADER + schema_docs(CASE_SCHEMA), encoding="utf-8")
+    target.write_text(HEADER + schema_docs(CASE_SCHEMA) + LAB_HEADER + schema_docs(LAB_CASE_SCHEMA),
+                      encoding="utf-8")
     print(f"wrote {target.name}")
 
 

@@ -17,6 +17,9 @@ the CPU backend, ends in exactly the state of an uninterrupted run.
 
 The generic job is itself a deposit: the packing always runs under the case's
 gravity (``particles.deposit`` concerns jobs that test a deposited sample).
+
+A lab case (a ``test:`` section: biaxial, triaxial, oedometer, cyclic) is handed to
+:func:`tidem.lab.cases.run_lab_case`, which writes its own outputs.
 """
 
 from __future__ import annotations
@@ -195,7 +198,8 @@ def build_world(case: dict, arch: str | None = None, capacity: int = 1024,
     except ValueError as exc:
         raise CaseError("engine", str(exc)) from None
     for i, m in enumerate(case["materials"]):
-        props = {key: m[key] for key in ("kn", "ks", "modulus") if m[key] is not None}
+        props = {key: m[key] for key in ("kn", "ks", "modulus", "rolling_friction", "rolling_stiffness")
+                 if m.get(key) is not None}
         try:
             w.add_material(m["name"], density=m["density"], friction=m["friction"],
                            damping_ratio=m["damping_ratio"], stiffness=m["stiffness"], **props)
@@ -886,10 +890,23 @@ class _Runner:
         }
 
 
+def _run_lab_case(case, out_dir, steps, resume, arch, log) -> dict:
+    """A lab case (a ``test:`` section): :func:`tidem.lab.cases.run_lab_case`."""
+    if steps is not None:
+        raise CaseError("--steps", "a lab test runs to the end of its phases; shorten it with "
+                                   "--set (e.g. test.max_strain, test.stages, test.cycles)")
+    if resume:
+        raise CaseError("--resume", "lab tests do not write checkpoints; run the case again")
+    from .lab.cases import run_lab_case
+
+    return run_lab_case(case, out_dir, arch=arch, log=log or _stderr_log)
+
+
 def run_case(case_or_path, out_dir, steps: int | None = None, resume: bool = False,
              smoke: bool = False, overrides=(), arch: str | None = None, log=None) -> dict:
     """Run a case (a file, a built-in name or a dict from :func:`load_case`) and
-    write its outputs in ``out_dir``; returns the summary.
+    write its outputs in ``out_dir``; returns the summary.  A lab case (with a
+    ``test:`` section) runs its test through :func:`tidem.lab.cases.run_lab_case`.
 
     ``steps`` replaces ``run.steps`` / ``run.time``; ``arch`` replaces the case's
     ``arch``; ``resume`` continues from the newest checkpoint in ``out_dir``.
@@ -897,14 +914,15 @@ def run_case(case_or_path, out_dir, steps: int | None = None, resume: bool = Fal
     run blows up (after writing ``checkpoints/checkpoint_error.npz``, whose path is
     the exception's ``checkpoint`` attribute).
     """
-    from .core import SimulationError
-
     if isinstance(case_or_path, dict):
         if overrides or smoke:
             raise ValueError("apply overrides and smoke with load_case, or pass a case path")
         case = case_or_path
     else:
         case = load_case(case_or_path, overrides, smoke)
+    if tio.is_lab_case(case):
+        return _run_lab_case(case, out_dir, steps, resume, arch, log)
+    from .core import SimulationError
     if steps is not None:
         if int(steps) < 1:
             raise CaseError("--steps", f"must be at least 1, got {steps}")

@@ -43,7 +43,9 @@ def _parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a case and write its outputs",
                          description="Run a case; writes history.csv, snapshots/, energy.png, "
-                                     "checkpoints/ and summary.json in the output folder.")
+                                     "checkpoints/ and summary.json in the output folder (a lab "
+                                     "case: one folder per run with history.csv and snapshots/, "
+                                     "the test's plots and summary.json).")
     case_args(run)
     run.add_argument("--out", required=True, metavar="DIR", help="output folder")
     run.add_argument("--arch", choices=("cpu", "gpu", "auto"), help="compute backend (default: the case's)")
@@ -59,7 +61,24 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _kpa(values) -> str:
+    return ", ".join(f"{v / 1e3:g}" for v in values) + " kPa"
+
+
+def _describe_lab(case: dict) -> str:
+    sp, t = case["specimen"], case["test"]
+    size = " x ".join(f"{v:g}" for v in sp["size"])
+    dense = f"porosity {sp['porosity']:g}" if sp["porosity"] is not None else f"{sp['count']} particles"
+    load = {"oedometer": lambda: f"stages {_kpa(t['stages'])}",
+            "cyclic_triaxial": lambda: f"P {_kpa([t['pressure']])}, {t['cycles']} cycles"}.get(
+        t["type"], lambda: f"sigma3 {_kpa(t['sigma3'])}")()
+    return (f"{case['name']} ({case['dim']}D {t['type']} test, {sp['shape']} {size} m, "
+            f"{sp['psd']['type']} PSD, {dense}, {load})")
+
+
 def _describe(case: dict) -> str:
+    if "test" in case:
+        return _describe_lab(case)
     g = case["particles"]["generator"]
     size = f"{g['count']} particles" if g.get("count") else (
         f"porosity {g['porosity']}" if g.get("porosity") else g["type"])
@@ -81,6 +100,9 @@ def _cmd_run(a) -> int:
 
     s = run_case(a.case, a.out, steps=a.steps, resume=a.resume, smoke=a.smoke,
                  overrides=a.overrides, arch=a.arch)
+    if "test" in s:
+        print(_lab_done(s, a.out))
+        return 0
     extra = []
     if s["base_force_to_weight"] is not None:
         extra.append(f"base force / weight {s['base_force_to_weight']:.3f}")
@@ -95,6 +117,24 @@ def _cmd_run(a) -> int:
           f"coordination {s['coordination_number']:.2f}"
           + "".join(f", {e}" for e in extra) + f"; outputs in {a.out}")
     return 0
+
+
+def _lab_result(row: dict) -> str:
+    parts = [f"{key} {fmt(row[key])}" for key, fmt in (
+        ("q_peak", lambda v: f"{v / 1e3:.4g} kPa"), ("phi_peak_deg", lambda v: f"{v:.3g} deg"),
+        ("E50", lambda v: f"{v / 1e6:.4g} MPa"), ("Es", lambda v: f"{v / 1e6:.4g} MPa"),
+        ("E_ur", lambda v: f"{v / 1e6:.4g} MPa"))
+        if row.get(key) is not None]
+    return f"{row['run']}: " + ", ".join(parts) if parts else row["run"]
+
+
+def _lab_done(s: dict, out) -> str:
+    runs = "; ".join(_lab_result(row) for row in s["results"])
+    env = s.get("envelope") or {}
+    if env.get("points", 0) > 1:
+        runs += f"; envelope c = {env['c'] / 1e3:.3g} kPa, phi = {env['phi_deg']:.3g} deg"
+    return (f"done: {s['case']}: {s['test']} test, {s['n_particles']} particles, {s['steps']} steps "
+            f"in {s['wall_seconds']:.1f} s; {runs}; outputs in {out}")
 
 
 def _cmd_info(a) -> int:

@@ -16,7 +16,8 @@ from tidem.cases import builtin_cases, generate_packing, load_case, resolve_case
 from tidem.generate import write_xyzr
 from tidem.io import latest_checkpoint, load_checkpoint, read_history, snapshot_frame
 
-CASES = builtin_cases()
+# the settle cases; the lab cases (a test: section) run in test_lab_cases.py
+CASES = [name for name in builtin_cases() if "test" not in load_case(name)]
 
 
 def run(argv, capsys):

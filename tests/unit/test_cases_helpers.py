@@ -25,7 +25,11 @@ def test_a_path_wins_over_a_built_in_name(tmp_path, monkeypatch):
     assert resolve_case_path("settle_2d") == tmp_path.joinpath("settle_2d").relative_to(tmp_path)
 
 
-@pytest.mark.parametrize("name", builtin_cases())
+# the settle cases (lab cases, with a test: section, are checked in tests/cases/test_lab_cases.py)
+SETTLE_CASES = [name for name in builtin_cases() if "test" not in load_case(name)]
+
+
+@pytest.mark.parametrize("name", SETTLE_CASES)
 def test_built_in_cases_validate_and_their_smoke_version_is_small(name):
     full, smoke = load_case(name), load_case(name, smoke=True)
     assert full["name"] == smoke["name"] == name

@@ -11,6 +11,7 @@ from .checkpoint import (
     prune_checkpoints, save_checkpoint, write_checkpoint,
 )
 from .history import HistoryWriter, read_history
+from .lab_schema import LAB_CASE_SCHEMA, is_lab_case
 from .plots import (
     plot_hysteresis, plot_mohr_circles, plot_oedometer, plot_plastic_strain, plot_stress_ratio,
     plot_triaxial, plot_xy,
@@ -25,7 +26,7 @@ from .vtk import VtkSeries, write_points_vtp, write_walls_vtp
 
 __all__ = [
     "atomic_open", "atomic_write_bytes", "atomic_write_text",
-    "CASE_SCHEMA", "load_case", "damping_ratio_from_restitution",
+    "CASE_SCHEMA", "LAB_CASE_SCHEMA", "is_lab_case", "load_case", "damping_ratio_from_restitution",
     "save_checkpoint", "load_checkpoint", "write_checkpoint", "checkpoint_path",
     "list_checkpoints", "latest_checkpoint", "prune_checkpoints",
     "HistoryWriter", "read_history",

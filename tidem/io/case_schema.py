@@ -77,6 +77,14 @@ def _resolve_damping(values: dict, path: str, ctx: Context) -> None:
         values["damping_ratio"] = 0.0
 
 
+def _rolling_needs_its_law(values: dict, path: str, ctx: Context) -> None:
+    if values["contact"] == "rolling":
+        return
+    for key, unset in (("rolling_friction", 0.0), ("rolling_stiffness", None)):
+        if values[key] != unset:
+            raise CaseError(_child(path, key), "only used with contact: rolling")
+
+
 def _norm(vector: list[float]) -> float:
     return math.sqrt(sum(c * c for c in vector))
 
@@ -203,12 +211,19 @@ MATERIAL = Section({
     "restitution": Param(float, None, bounds=(Open(0), 1), doc="coefficient of restitution (instead of damping_ratio)"),
     "damping_ratio": Param(float, None, bounds=(0, Open(1)), default_doc="0",
                            doc="normal viscous damping ratio; derived from restitution when that is given"),
-    "contact": Param(str, "linear", choices=("linear",), doc="contact law"),
+    "contact": Param(str, "linear", choices=("linear", "rolling"),
+                     doc="contact law: linear, or rolling (linear plus a rolling moment, seed 003 eq. 2); "
+                         "a World uses the first material's"),
     "stiffness": Param(str, "contact", choices=("contact", "series", "modulus"),
                        doc="contact: kn is the contact stiffness; series: kn per particle, combined in series; "
                            "modulus: derived from modulus and radii"),
     "modulus": Param(float, None, bounds=POSITIVE, unit="Pa", doc="effective modulus (stiffness: modulus)"),
-}, rules=[_resolve_stiffness, _restitution_or_damping, _resolve_damping])
+    # rolling resistance (contact: rolling); further keys of the engine's materials go here
+    "rolling_friction": Param(float, 0.0, bounds=NON_NEGATIVE,
+                              doc="rolling resistance coefficient mu_r: |M| <= mu_r R_eff Fn (contact: rolling)"),
+    "rolling_stiffness": Param(float, None, bounds=POSITIVE, unit="N m/rad",
+                               doc="rolling stiffness k_r (contact: rolling); unset = ks R_eff^2, as in PFC"),
+}, rules=[_resolve_stiffness, _restitution_or_damping, _resolve_damping, _rolling_needs_its_law])
 
 WALL = Union({
     "plane": Section({
@@ -376,6 +391,9 @@ def _resolve_relative_paths(case: dict, base_dir: Path) -> None:
 def load_case(path_or_dict, overrides: Iterable[str] = (), smoke: bool = False) -> dict:
     """Read, override and validate a case; return the resolved dict.
 
+    A mapping with a ``test:`` section is a lab case and follows
+    :data:`tidem.io.lab_schema.LAB_CASE_SCHEMA`; any other, ``CASE_SCHEMA``.
+
     ``path_or_dict`` is a YAML file path or an already-parsed mapping.
     ``smoke=True`` merges the case's ``smoke:`` section first; ``overrides``
     (``"key.path=value"`` strings, as from ``--set``) are applied after it.
@@ -392,9 +410,23 @@ def load_case(path_or_dict, overrides: Iterable[str] = (), smoke: bool = False) 
         if smoke:
             data = _apply_smoke(data)
         data = apply_overrides(data, overrides)
-        case = validate(CASE_SCHEMA, data)
+        lab = _is_lab_case(data)
+        case = validate(_lab_schema() if lab else CASE_SCHEMA, data)
     except CaseError as exc:
         raise exc.with_source(source) from None
-    if base_dir is not None:
+    if base_dir is not None and not lab:
         _resolve_relative_paths(case, base_dir)
     return case
+
+
+def _is_lab_case(data) -> bool:
+    from .lab_schema import is_lab_case
+
+    return is_lab_case(data)
+
+
+def _lab_schema():
+    # a lab case (a ``test:`` section) has its own format, built on this one's pieces
+    from .lab_schema import LAB_CASE_SCHEMA
+
+    return LAB_CASE_SCHEMA

@@ -1,0 +1,520 @@
+"""Lab tests from case files: build the sample, run the test, write the outputs.
+
+:func:`run_lab_case` takes a resolved lab case (:data:`tidem.io.lab_schema.LAB_CASE_SCHEMA`,
+a case with a ``test:`` section) and writes, in the output folder:
+
+* ``case.resolved.yaml``: the case as run (defaults, ``--smoke`` and ``--set`` applied);
+* one folder per run (a confining pressure; the oedometer and the cyclic test
+  have one run): ``history.csv``, ``snapshots/*.png`` and the test's own
+  ``summary.json`` (:class:`tidem.lab.protocol.LabTest`);
+* the plots (:mod:`tidem.io.plots`): compression tests ``q_eps1.png`` (q and eps_v
+  against eps1, every pressure together), ``stress_ratio.png`` (q/p) and
+  ``mohr.png`` (the peak states' Mohr circles with the Mohr-Coulomb envelope, seed
+  001 eq. 3); the oedometer ``e_log_sigma.png``; the cyclic test ``hysteresis.png``
+  and ``plastic_strain.png`` (with the seed 003 eq. 8 fit);
+* ``summary.json``: the preparation, each run's summary, a table of the results
+  (peak q, friction and dilatancy angles, E50, Es, E_ur, servo deviation ...),
+  the envelope and the timings.
+
+The sample is made once (:mod:`tidem.generate.prep`: placed, densified with the
+recipe's friction) and saved; every run restores it, consolidates it to its own
+pressure and runs its test on the same World (one compilation for all runs).
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .. import __version__
+from .. import io as tio
+from ..io import CaseError
+from ..io.schema import show
+from . import measures as M
+
+__all__ = ["run_lab_case", "build_sample", "make_test", "plan_runs", "RENAMES", "RUNNER_KEYS",
+           "TEST_CLASSES", "COMPRESSION", "class_options", "rate_for_inertial_number"]
+
+# test type -> (module of tidem.lab, class)
+TEST_CLASSES = {"biaxial": ("biaxial", "Biaxial"), "triaxial": ("triaxial", "Triaxial"),
+                "triaxial_cube": ("triaxial", "Triaxial"), "oedometer": ("oedometer", "Oedometer"),
+                "cyclic_triaxial": ("cyclic", "Cyclic")}
+COMPRESSION = ("biaxial", "triaxial", "triaxial_cube")
+
+# case keys of ``test`` whose class argument has a longer name
+RENAMES = {"membrane": "membrane_stiffness", "S_L": "stress_level", "U_a": "amplitude"}
+# keys of ``test`` the runner turns into arguments itself; every other key is passed on as it is
+RUNNER_KEYS = ("type", "sigma3", "pressure", "strain_rate", "inertial_number",
+               "reference_max_strain", "reference_post_peak_strain")
+
+# the numbers of each run that summary.json lists side by side
+RESULT_KEYS = {
+    "compression": ("q_peak", "eps1_at_q_peak", "sigma1_at_q_peak", "sigma3_at_q_peak",
+                    "peak_stress_ratio", "phi_peak_deg", "phi_residual_deg", "psi_deg", "E50",
+                    "sigma3_deviation_mean", "sigma3_deviation_max", "love_weber_error_max",
+                    "plastic_strain", "E_ur"),
+    "oedometer": ("Es", "Es_unload", "Es_reload", "es_range", "Cc", "Cs", "K0", "all_settled"),
+    "cyclic_triaxial": ("q_peak", "q_min", "q_max", "cycles_completed", "E_ur", "eq8", "failed"),
+}
+
+
+@dataclass
+class Run:
+    """One test of a case: its folder name, confining pressure (None: oedometer)
+    and the isotropic stress the sample is consolidated to before it."""
+
+    label: str
+    pressure: float | None
+    stress: float
+
+
+# ---------------------------------------------------------------------- planning
+def _kpa(value: float) -> str:
+    return f"{value / 1e3:g}"
+
+
+def plan_runs(case: dict) -> list[Run]:
+    """The runs of a case: one per confining pressure of a compression test."""
+    t, stress = case["test"], case["specimen"]["stress"]
+    if t["type"] in COMPRESSION:
+        return [Run(f"sigma3_{_kpa(s)}kPa", s, stress or s) for s in t["sigma3"]]
+    if t["type"] == "oedometer":
+        return [Run("oedometer", None, stress or t["stages"][0])]
+    return [Run(f"P_{_kpa(t['pressure'])}kPa", t["pressure"], stress or t["pressure"])]
+
+
+# ---------------------------------------------------------------------- the sample
+def _material_kwargs(case: dict, name: str) -> dict:
+    """``World.add_material`` keywords of a resolved case material, plus ``name``.
+
+    Every engine key of the material section is passed on, so keys the engine's
+    materials gain (rolling resistance: ``rolling_friction``, ``rolling_stiffness``)
+    need only their declaration in :data:`tidem.io.case_schema.MATERIAL`."""
+    m = next(m for m in case["materials"] if m["name"] == name)
+    # restitution is already resolved into damping_ratio; the law is chosen per World
+    props = {k: v for k, v in m.items() if k not in ("restitution", "contact") and v is not None}
+    if props["stiffness"] == "modulus":
+        props.pop("kn", None)
+        props.pop("ks", None)
+    return props
+
+
+def _porosity(case: dict, psd) -> float:
+    """The target porosity: given, or the one ``count`` particles give in the specimen."""
+    sp = case["specimen"]
+    if sp["porosity"] is not None:
+        return sp["porosity"]
+    n = 1.0 - sp["count"] * psd.mean_volume(case["dim"]) / _specimen_volume(case)
+    if not 0.05 < n < 0.95:
+        raise CaseError("specimen.count", f"{sp['count']} particles give a porosity of {n:.3g} in "
+                                          "this specimen; choose a count for a porosity in (0.05, 0.95)")
+    return n
+
+
+def _specimen_volume(case: dict) -> float:
+    size = case["specimen"]["size"]
+    if case["specimen"]["shape"] == "cylinder":
+        return math.pi * (0.5 * size[0]) ** 2 * size[1]
+    return float(np.prod(size))
+
+
+def _psd(case: dict):
+    from ..generate import psd_from_spec
+
+    try:
+        psd = psd_from_spec(case["specimen"]["psd"])
+    except ValueError as exc:
+        raise CaseError("specimen.psd", str(exc)) from None
+    size = case["specimen"]["size"]
+    dmax = psd.d_range[1]
+    if min(size) < 3.0 * dmax:
+        raise CaseError("specimen.size", f"{show(size)} holds fewer than 3 of the largest "
+                                         f"particles ({dmax:g} m) across")
+    return psd
+
+
+def build_sample(case: dict, arch: str | None = None):
+    """The placed (not yet densified) sample of a case: a
+    :class:`tidem.generate.prep.Sample`, and the porosity it is to be densified to."""
+    from ..generate import InsertionError, prep
+
+    sp, dim = case["specimen"], case["dim"]
+    psd = _psd(case)
+    porosity = _porosity(case, psd)
+    material = _material_kwargs(case, sp["material"])
+    wall = None
+    if sp["wall_material"] is not None:
+        wall = _material_kwargs(case, sp["wall_material"])
+    options = {"local_damping": case["engine"]["local_damping"],
+               "dt_safety": case["engine"]["dt_safety"], "arch": arch or case["arch"],
+               "wall_material": wall, "contact": case["materials"][0]["contact"]}
+    rng = np.random.default_rng(case["seed"])
+    try:
+        if sp["shape"] == "box":
+            sample = prep.random_box_sample(psd, np.zeros(dim), np.asarray(sp["size"], float),
+                                            porosity, rng, material, method=sp["method"], **options)
+        else:
+            diameter, height = sp["size"]
+            sample = prep.random_cylinder_sample(psd, (0.0, 0.0, 0.0), 0.5 * diameter, height,
+                                                 porosity, rng, material, method=sp["method"],
+                                                 **options)
+    except InsertionError as exc:
+        raise CaseError("specimen", str(exc)) from None
+    if case["test"].get("membrane") is not None:
+        from .triaxial import use_membrane
+
+        # the membrane from the start (seed 003), on the lateral walls of any specimen (the
+        # biaxial test's side lines too): its material exists before the first run (no
+        # second compilation), and consolidation already holds the soft wall
+        use_membrane(sample, case["test"]["membrane"])
+    return sample, porosity
+
+
+def _with_recipe_friction(sample, recipe, action):
+    """Run ``action()`` with the recipe's friction, then restore the material's."""
+    w = sample.world
+    if recipe.friction is not None:
+        w.set_material(sample.material, friction=recipe.friction)
+    try:
+        return action()
+    finally:
+        if recipe.friction is not None:
+            w.set_material(sample.material, friction=sample.friction)
+
+
+def densify(case: dict, sample, porosity: float) -> float:
+    """Densify to ``porosity`` with the recipe's friction; returns the porosity reached."""
+    from ..generate import prep
+
+    sp = case["specimen"]
+    recipe = prep.RECIPES[sp["recipe"]]
+    reached = _with_recipe_friction(
+        sample, recipe, lambda: prep.densify(sample, porosity, method=sp["method"],
+                                             relax_steps=sp["relax_steps"]))
+    sample.growth = 1.0     # nothing is left to grow: the preparation of each run only consolidates
+    return reached
+
+
+def consolidate(case: dict, sample, stress: float, densified: float) -> dict:
+    """Isotropic consolidation of the densified sample to ``stress`` (recipe
+    friction, then the material's: tidem.generate.prep.prepare); returns its report."""
+    from ..generate import prep
+
+    sp = case["specimen"]
+    # no growth is pending, so prepare() only consolidates
+    report = prep.prepare(sample, stress, method="expansion", recipe=sp["recipe"], tol=sp["tol"],
+                          relax_steps=sp["relax_steps"], max_steps=sp["max_steps"])
+    report.update(method=sp["method"], densified_porosity=densified)
+    return report
+
+
+# ---------------------------------------------------------------------- the test
+def _test_class(kind: str):
+    from importlib import import_module
+
+    module, name = TEST_CLASSES[kind]
+    try:
+        return getattr(import_module(f"tidem.lab.{module}"), name)
+    except (ImportError, AttributeError):
+        raise CaseError("test.type", f"the {kind} test is not available in this version") from None
+
+
+def rate_for_inertial_number(world, pressure: float, inertial: float) -> float:
+    """The strain rate whose inertial number at ``pressure`` is ``inertial``
+    (seed 003 §2.3: I = rate d sqrt(rho / p), d the mean diameter)."""
+    r = world.radii
+    density = float(np.sum(world.masses)) / float(M.particle_volume(r, world.dim).sum())
+    return inertial / M.inertial_number(1.0, 2.0 * float(np.mean(r)), density, pressure)
+
+
+def class_options(case: dict) -> dict:
+    """The keys of ``test`` the runner passes on, under the classes' argument names."""
+    return {RENAMES.get(k, k): v for k, v in case["test"].items() if k not in RUNNER_KEYS}
+
+
+def make_test(case: dict, sample, run: Run):
+    """The test object of one run on a consolidated sample."""
+    t, out = case["test"], case["output"]
+    kind = t["type"]
+    cls = _test_class(kind)
+    options = class_options(case)
+    options.update(history_every=out["history_every"], snapshot_every=out["snapshot_every"] or None,
+                   snapshot_field=out["snapshot_field"])
+    if "plot" in inspect.signature(cls).parameters:
+        options["plot"] = False          # the runner draws every run's curves together
+    if kind == "biaxial":
+        # the Biaxial class has no membrane argument: build_sample put the membrane on
+        options.pop("membrane_stiffness", None)
+    if kind in COMPRESSION:
+        rate = t["strain_rate"]
+        if rate == "auto":
+            rate = rate_for_inertial_number(sample.world, run.pressure, t["inertial_number"])
+        test = cls(sample, sigma3=run.pressure, strain_rate=rate, **options)
+    elif kind == "oedometer":
+        test = cls(sample, **options)
+    else:
+        rate = t["strain_rate"]
+        if rate == "auto":
+            rate = rate_for_inertial_number(sample.world, run.pressure, t["inertial_number"])
+        test = cls(sample, pressure=run.pressure, reference_strain_rate=rate,
+                   reference={"max_strain": t["reference_max_strain"],
+                              "post_peak_strain": t["reference_post_peak_strain"]}, **options)
+    test.snapshots = out["snapshots"]
+    return test
+
+
+# ---------------------------------------------------------------------- results
+STRAINS = ("eps1", "eps1_mid", "eps3", "eps3_mid", "eps_v")
+
+
+def _shear_rows(test) -> dict:
+    """History arrays from the start of shearing on (unloading and reloading included).
+
+    A test that records its first shearing row only after ``history_every`` steps
+    (the biaxial test) starts here from the row that ended the phase before, taken
+    at the step shearing began: its state is the origin of the strains, so they are
+    zero there and its stresses are the curves' first point."""
+    h = test.history()
+    index = test.state.get("shear_phase")
+    if index is None or not h:
+        return {}
+    on = h["phase"] >= index
+    start = next((p["start_step"] for p in test.phase_log if p["name"] == "shear"), None)
+    first = int(np.argmax(on)) if on.any() else None
+    if first and start is not None and h["step"][first] != start and h["step"][first - 1] == start:
+        on[first - 1] = True
+    out = {key: values[on].astype(float) if key in STRAINS else values[on] for key, values in h.items()}
+    if len(out["step"]) and out["step"][0] == start and out["phase"][0] < index:
+        for key in STRAINS:
+            if key in out:
+                out[key][0] = 0.0
+    return out
+
+
+def _peak_and_fits(test, dim: int) -> dict:
+    """Peak q, strength, dilatancy and E50 of a compression curve (tidem.calibrate.fits),
+    for a test whose summary does not give them (the biaxial test)."""
+    from ..calibrate import fits
+
+    c = _shear_rows(test)
+    if len(c.get("eps1", ())) < 3:
+        return {}
+    e1, q, ev = c["eps1"], c["q"], c["eps_v"]
+    k = int(np.argmax(q))
+    out = {"q_peak": float(q[k]), "eps1_at_q_peak": float(e1[k]),
+           "sigma1_at_q_peak": float(c["sigma1"][k]), "sigma3_at_q_peak": float(c["sigma3"][k])}
+    for key, call in (("phi", lambda: fits.friction_angles(c["sigma1"], c["sigma3"], eps1=e1)),
+                      ("psi", lambda: fits.dilatancy_angle(e1, ev, dim=dim)),
+                      ("E50", lambda: fits.secant_modulus_e50(e1, q))):
+        try:
+            fit = call()
+        except ValueError as exc:     # a curve too short, or without a rising branch
+            out[f"{key}_fit_error"] = str(exc)
+            continue
+        if key == "phi":
+            out.update(phi_peak_deg=fit["phi_peak_deg"], phi_residual_deg=fit["phi_residual_deg"])
+        elif key == "psi":
+            out["psi_deg"] = fit["psi_deg"]
+        else:
+            out["E50"] = fit["E50"]
+    return out
+
+
+def run_summary(case: dict, test) -> dict:
+    """The test's summary, completed with the peak and fits where it lacks them."""
+    s = test.summary()
+    if case["test"]["type"] in COMPRESSION and "q_peak" not in s:
+        s.update(_peak_and_fits(test, case["dim"]))
+    return s
+
+
+def _result_row(case: dict, run: Run, summary: dict, report: dict) -> dict:
+    kind = case["test"]["type"]
+    keys = RESULT_KEYS["compression" if kind in COMPRESSION else kind]
+    row = {"run": run.label}
+    if run.pressure is not None:
+        row["sigma3" if kind in COMPRESSION else "pressure"] = run.pressure
+    row.update({k: summary.get(k) for k in keys if k in summary})
+    row.update(porosity=report.get("porosity"), void_ratio=report.get("void_ratio"),
+               CN=report.get("CN"))
+    return row
+
+
+def envelope(rows: list[dict]) -> dict:
+    """Mohr-Coulomb envelope through the peak states (seed 001 eq. 3); through the
+    origin (c = 0) when there is one pressure only."""
+    from ..calibrate import fits
+
+    peaks = [(r["sigma1_at_q_peak"], r["sigma3_at_q_peak"]) for r in rows
+             if r.get("sigma1_at_q_peak") is not None]
+    if not peaks:
+        return {"error": "no peak state"}
+    s1, s3 = (np.array(v, float) for v in zip(*peaks))
+    try:
+        fit = fits.mohr_coulomb_envelope(s1, s3, cohesion=len(peaks) > 1)
+    except ValueError as exc:
+        return {"error": str(exc)}
+    return {"c": fit["c"], "phi_deg": fit["phi_deg"], "r2": fit.r2, "points": len(peaks),
+            "sigma1": s1.tolist(), "sigma3": s3.tolist()}
+
+
+# ---------------------------------------------------------------------- plots
+def _has_matplotlib() -> bool:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _compression_plots(out: Path, case: dict, tests: list, labels: list[str], env: dict) -> list[str]:
+    curves, ratios = {}, {}
+    for test, label in zip(tests, labels):
+        c = _shear_rows(test)
+        if len(c.get("eps1", ())) < 2:
+            continue
+        curves[label] = {"eps1": c["eps1"], "q": c["q"], "eps_v": c["eps_v"]}
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios[label] = {"eps1": c["eps1"], "ratio": np.where(c["p"] > 0, c["q"] / c["p"], np.nan)}
+    if not curves:
+        return []
+    name = case["name"]
+    tio.plot_triaxial(out / "q_eps1.png", curves, title=f"{name}: {case['test']['type']}")
+    tio.plot_stress_ratio(out / "stress_ratio.png", ratios, title=name)
+    made = ["q_eps1.png", "stress_ratio.png"]
+    if "c" in env:
+        tio.plot_mohr_circles(out / "mohr.png", env["sigma1"], env["sigma3"], cohesion=env["c"],
+                              phi_deg=env["phi_deg"],
+                              labels=[f"sigma3 = {_kpa(s)} kPa" for s in env["sigma3"]],
+                              title=f"{name}: peak states")
+        made.append("mohr.png")
+    return made
+
+
+def make_plots(out: Path, case: dict, tests: list, labels: list[str], env: dict) -> list[str]:
+    """The standard plots of the case's test; returns the file names written."""
+    kind = case["test"]["type"]
+    if kind in COMPRESSION:
+        return _compression_plots(out, case, tests, labels, env)
+    test = tests[0]
+    if kind == "oedometer":
+        test.plot(out / "e_log_sigma.png")
+        return ["e_log_sigma.png"]
+    test.plot(out)           # hysteresis.png, plastic_strain.png (with the eq. 8 fit)
+    return [p for p in ("hysteresis.png", "plastic_strain.png") if (out / p).is_file()]
+
+
+# ---------------------------------------------------------------------- running
+def _clear_outputs(out: Path, runs: list[Run]):
+    """Remove snapshots an earlier run left (the new ones may be fewer)."""
+    for run in runs:
+        for path in (out / run.label / "snapshots").glob("snap_*.png"):
+            path.unlink()
+    for name in ("q_eps1.png", "stress_ratio.png", "mohr.png", "e_log_sigma.png", "hysteresis.png",
+                 "plastic_strain.png"):
+        (out / name).unlink(missing_ok=True)
+
+
+def _describe_run(run: Run) -> str:
+    return run.label.replace("_", " = ", 1).replace("kPa", " kPa") if run.pressure else run.label
+
+
+def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict:
+    """Run a resolved lab case and write its outputs in ``out_dir``; returns the summary.
+
+    Raises ``CaseError`` for problems in the input and ``SimulationError`` when a
+    phase cannot finish (a consolidation or a stage that never settles)."""
+    from ..core import SimulationError
+    from .protocol import ProtocolError
+
+    log = log or (lambda message: None)
+    t_start = _time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = plan_runs(case)
+    _clear_outputs(out, runs)
+    tio.atomic_write_text(out / "case.resolved.yaml",
+                          "# the case as run: defaults filled, --smoke and --set applied\n"
+                          + yaml.safe_dump(case, sort_keys=False, default_flow_style=None))
+    sample, porosity = build_sample(case, arch)
+    w = sample.world
+    timings = {"build_s": _time.perf_counter() - t_start}
+    try:
+        try:
+            t0 = _time.perf_counter()
+            densified = densify(case, sample, porosity)
+            timings["densify_s"] = _time.perf_counter() - t0
+            densify_steps = w.step_count
+            saved = sample.save()
+            tests, records = [], []
+            for k, run in enumerate(runs):
+                log(f"{case['name']}: {case['test']['type']}, {_describe_run(run)} ({k + 1}/{len(runs)})")
+                if k:
+                    sample.restore(saved)
+                records.append(_run_one(case, sample, run, densified, out, tests))
+        except ProtocolError as exc:
+            raise SimulationError(str(exc)) from None
+        rows = [_result_row(case, run, rec["summary"], rec["preparation"])
+                for run, rec in zip(runs, records)]
+        env = envelope(rows) if case["test"]["type"] in COMPRESSION else None
+        plots = []
+        if case["output"]["plots"]:
+            if _has_matplotlib():
+                plots = make_plots(out, case, tests, [_describe_run(r) for r in runs], env or {})
+            else:
+                log("matplotlib is not installed: plots skipped (pip install 'tidem[plot]')")
+        timings["total_s"] = _time.perf_counter() - t_start
+        summary = {"case": case["name"], "test": case["test"]["type"], "dim": case["dim"],
+                   "n_particles": w.n, "dt": w.dt,
+                   "steps": densify_steps + sum(sum(r["steps"].values()) for r in records),
+                   "specimen": {"shape": case["specimen"]["shape"], "size": case["specimen"]["size"],
+                                "target_porosity": porosity, "densified_porosity": densified},
+                   "results": rows, "envelope": env, "plots": plots, "runs": records,
+                   "wall_seconds": round(timings["total_s"], 3),
+                   "timings": {k: round(v, 3) for k, v in timings.items()},
+                   "arch": w.arch, "tidem_version": __version__}
+        summary = _jsonable(summary)
+        tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+        return summary
+    finally:
+        w.destroy()
+
+
+def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: list) -> dict:
+    w = sample.world
+    t0, step0 = _time.perf_counter(), w.step_count
+    report = consolidate(case, sample, run.stress, densified)
+    t1, step1 = _time.perf_counter(), w.step_count
+    test = make_test(case, sample, run)
+    test.run(out / run.label)
+    tests.append(test)
+    return {"label": run.label, "folder": run.label, "pressure": run.pressure,
+            "consolidation_stress": run.stress, "strain_rate": getattr(test, "strain_rate", None),
+            "preparation": report, "summary": run_summary(case, test),
+            "steps": {"consolidation": step1 - step0, "test": w.step_count - step1},
+            "seconds": {"consolidation": round(t1 - t0, 3),
+                        "test": round(_time.perf_counter() - t1, 3)}}
+
+
+def _jsonable(value):
+    """Plain JSON types: numpy values as numbers and lists, tuples as lists, NaN as null."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items() if not callable(v)}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
