@@ -213,6 +213,7 @@ class NeighborList:
                 oi = self.order[i]
                 xi = p.x[i]
                 ri = p.radius[i]
+                clump_i = p.clump[i]
                 ci = self.cell_coords(xi)
                 for off in ti.static(self.stencil):
                     cc = ci + ti.Vector(off)
@@ -226,7 +227,9 @@ class NeighborList:
                             if ti.static(off[0] == 1) or j > i:
                                 dx = p.x[j] - xi
                                 reach = ri + p.radius[j] + self.skin
-                                if dx.dot(dx) < reach * reach:
+                                # pebbles of one clump never interact
+                                same_body = clump_i >= 0 and p.clump[j] == clump_i
+                                if dx.dot(dx) < reach * reach and not same_body:
                                     if cnt < self.slots:
                                         self.nbr[nb, i, cnt] = j
                                         self.hist[nb, i, cnt] = self.lookup_history(

@@ -14,6 +14,7 @@ VELOCITY = 2         # translational velocity prescribed, not integrated
 NO_ROTATION = 4      # angular velocity held at its value
 OUT_OF_DOMAIN = 8    # set by the engine when the centre leaves the domain
 INACTIVE = 16        # empty slot (removed particle)
+CLUMP_MEMBER = 32    # a pebble of a clump: moved by its clump, not integrated alone
 
 # wall kinds
 PLANE = 0       # infinite plane (3D) / line (2D): point, outward normal
@@ -36,7 +37,7 @@ class Particles:
     """Per-particle state, including each particle's wall-contact history slots."""
 
     NUMPY_FIELDS = ("x", "v", "w", "q", "radius", "mass", "inertia", "material", "flags", "group",
-                    "pid")
+                    "pid", "clump")
 
     def __init__(self, dim: int, capacity: int, dtype, hist_size: int, wall_slots: int = 3):
         self.dim, self.capacity, self.dtype = dim, int(capacity), dtype
@@ -55,11 +56,12 @@ class Particles:
         # inverse of pid: the current slot of particle id k (bonds and clumps refer
         # to particles by id; the rebuild permutes slots and refreshes this map)
         self.slot_of = ti.field(ti.i32)
+        self.clump = ti.field(ti.i32)   # index of the particle's clump, -1 for a free particle
         # Interleave what the pair loop gathers from a partner together (one or two
         # cache lines per partner instead of one per field); the rest stays apart.
         groups = ((self.x, self.radius), (self.v, self.w, self.mass, self.material),
                   (self.f, self.t), (self.x0,), (self.q,), (self.inertia,), (self.flags,),
-                  (self.group,), (self.pid,), (self.near_walls,), (self.slot_of,))
+                  (self.group,), (self.pid,), (self.near_walls,), (self.slot_of,), (self.clump,))
         for grp in groups:
             fb.dense(ti.i, self.capacity).place(*grp)
         # particle-wall contact history: a few slots keyed by wall id (-1 = free)
@@ -71,6 +73,7 @@ class Particles:
         self._tree = fb.finalize()
         self.wall_id.fill(-1)
         self.flags.fill(INACTIVE)
+        self.clump.fill(-1)
 
     def permuted_fields(self):
         """What the cell-order permutation must carry, as ``(field, kind)`` with kind
@@ -79,7 +82,7 @@ class Particles:
         floats = [(self.x, 1), (self.v, 1), (self.w, 1), (self.q, 1), (self.radius, 0),
                   (self.mass, 0), (self.inertia, 0), (self.wall_hist, 2)]
         ints = [(self.material, 0), (self.flags, 0), (self.group, 0), (self.pid, 0),
-                (self.wall_id, 3)]
+                (self.clump, 0), (self.wall_id, 3)]
         return floats, ints
 
     def destroy(self):

@@ -18,8 +18,10 @@ from .. import backend
 from . import spin
 from .contact import damping_ratio_from_restitution, law_class, make_law, max_normal_stiffness
 from .neighbors import NeighborList
-from .state import (CYLINDER, FACET, FIXED, INACTIVE, NO_ROTATION, OUT_OF_DOMAIN, PLANE,
-                    VELOCITY, Particles, Walls, angular_dim)
+from .clumps import (ClumpMethods, body_to_world, free_rotation, quat_from_rotation, quat_mul,
+                     quat_rotate, quat_rotate_inv)
+from .state import (CLUMP_MEMBER, CYLINDER, FACET, FIXED, INACTIVE, NO_ROTATION, OUT_OF_DOMAIN,
+                    PLANE, VELOCITY, Particles, Walls, angular_dim)
 from .walls import box_planes, unit, wall_contact
 
 SLAB_BLOCK = 1024   # iterations per slab task: the CPU backend hands out blocks, not iterations
@@ -133,7 +135,7 @@ def cross_rf(r, f):
 
 
 @ti.data_oriented
-class World:
+class World(ClumpMethods):
     """A DEM simulation in 2D (disks) or 3D (spheres).
 
     >>> w = World(dim=3, domain=((0, 0, 0), (1, 1, 1)))
@@ -190,6 +192,8 @@ class World:
         self.dt = None
         self._capacity0 = max(16, int(capacity))
         self.P: Particles | None = None
+        self.C = None                     # rigid clumps of pebbles (Clumps, add_clumps)
+        self.clump_templates: list = []
         self.W: Walls | None = None
         self.N: NeighborList | None = None
         self.law = None
@@ -396,18 +400,20 @@ class World:
     def critical_timestep(self) -> float:
         """Critical step of the centred-difference scheme, PFC style:
         ``min(sqrt(m/kn), sqrt(I/(ks r^2)))`` over particles, with the stiffest
-        contact a particle can form."""
+        contact a particle can form; clumps from their own mass and principal
+        moments (:func:`clumps.critical_timestep_np`)."""
         if self.P is None or self.P.n == 0:
             raise SimulationError("no particles: the critical time step is undefined")
         n = self.P.n
-        r = self.P.radius.to_numpy()[:n]
-        m = self.P.mass.to_numpy()[:n]
-        inertia = self.P.inertia.to_numpy()[:n]
-        mats = self.P.material.to_numpy()[:n]
+        free = self.P.flags.to_numpy()[:n] & CLUMP_MEMBER == 0   # clumps: their own estimate
+        r = self.P.radius.to_numpy()[:n][free]
+        m = self.P.mass.to_numpy()[:n][free]
+        inertia = self.P.inertia.to_numpy()[:n][free]
+        mats = self.P.material.to_numpy()[:n][free]
         from .contact import pair_table
 
         tab = pair_table(self.materials)
-        dt = math.inf
+        dt = self._clump_critical_timestep(tab)
         for k in np.unique(mats):
             sel = mats == k
             kn, ks = max_normal_stiffness(tab[k][None], float(r[sel].max()))
@@ -556,26 +562,16 @@ class World:
             T = p.t[i] + Tw
             p.f[i] = ti.Vector.zero(self.dtype, self.dim)
             p.t[i] = ti.Vector.zero(self.dtype, self.adim)
+            if flags & CLUMP_MEMBER != 0:   # left for its clump to sum (_clump_step)
+                p.f[i] = F
+                p.t[i] = T
             x = p.x[i]
             v = p.v[i]
             w = p.w[i]
             m = p.mass[i]
             alpha = self.E.local_damping[None]
-            if flags & FIXED == 0:
-                v_new = v
-                if flags & VELOCITY == 0:
-                    F += m * self.E.gravity[None]
-                    if ti.static(self.viscous_damping > 0.0):
-                        F -= self.E.viscous[None] * m * v
-                    # PFC local non-viscous damping: each component opposes its velocity
-                    Fd = -alpha * ti.abs(F) * ti.math.sign(v)
-                    v_new = v + (F + Fd) * (dt / m)
-                    if ti.static(self.track_energy):
-                        vm = 0.5 * (v + v_new)
-                        ti.atomic_add(self.E.acc[E_LOCAL], -Fd.dot(vm) * dt)
-                        if ti.static(self.viscous_damping > 0.0):
-                            ti.atomic_add(self.E.acc[E_VISCOUS],
-                                          self.E.viscous[None] * m * v.dot(vm) * dt)
+            if flags & (FIXED | CLUMP_MEMBER) == 0:
+                v_new = self._new_velocity(F, v, m, flags, dt)
                 x_new = x + v_new * dt
                 if flags & NO_ROTATION == 0:
                     Td = -alpha * ti.abs(T) * ti.math.sign(w)
@@ -586,22 +582,47 @@ class World:
                     p.w[i] = w_new
                 if ti.static(self.track_energy):
                     ti.atomic_add(self.E.acc[W_GRAVITY], m * self.E.gravity[None].dot(x_new - x))
-                # guards: NaN/inf, or a step longer than half a radius (a blow-up)
-                step2 = (x_new - x).dot(x_new - x)
-                r = p.radius[i]
-                if not_finite(step2):
-                    self.E.bad[None] = i      # any offender will do: a plain store
-                if step2 > 0.25 * r * r:
-                    self.E.runaway[None] = i
-                p.x[i] = x_new
-                p.v[i] = v_new
-                outside = False
-                for d in ti.static(range(self.dim)):
-                    if x_new[d] < self.E.lo[None][d] or x_new[d] > self.E.hi[None][d]:
-                        outside = True
-                if outside and flags & OUT_OF_DOMAIN == 0:
-                    p.flags[i] = flags | OUT_OF_DOMAIN
-                    ti.atomic_add(self.E.n_out[None], 1)
+                self._move(p, i, flags, x, x_new, v_new)
+
+    @ti.func
+    def _new_velocity(self, F, v, m, flags, dt):
+        """Velocity after one step under the force ``F`` (contacts), gravity,
+        viscous and PFC local damping; a prescribed velocity stays as it is."""
+        v_new = v
+        if flags & VELOCITY == 0:
+            F += m * self.E.gravity[None]
+            if ti.static(self.viscous_damping > 0.0):
+                F -= self.E.viscous[None] * m * v
+            # PFC local non-viscous damping: each component opposes its velocity
+            Fd = -self.E.local_damping[None] * ti.abs(F) * ti.math.sign(v)
+            v_new = v + (F + Fd) * (dt / m)
+            if ti.static(self.track_energy):
+                vm = 0.5 * (v + v_new)
+                ti.atomic_add(self.E.acc[E_LOCAL], -Fd.dot(vm) * dt)
+                if ti.static(self.viscous_damping > 0.0):
+                    ti.atomic_add(self.E.acc[E_VISCOUS],
+                                  self.E.viscous[None] * m * v.dot(vm) * dt)
+        return v_new
+
+    @ti.func
+    def _move(self, p: ti.template(), i, flags, x, x_new, v_new):
+        """Store a particle's new position and velocity, with the guards: NaN/inf,
+        a step longer than half a radius (a blow-up), leaving the domain."""
+        step2 = (x_new - x).dot(x_new - x)
+        r = p.radius[i]
+        if not_finite(step2):
+            self.E.bad[None] = i      # any offender will do: a plain store
+        if step2 > 0.25 * r * r:
+            self.E.runaway[None] = i
+        p.x[i] = x_new
+        p.v[i] = v_new
+        outside = False
+        for d in ti.static(range(self.dim)):
+            if x_new[d] < self.E.lo[None][d] or x_new[d] > self.E.hi[None][d]:
+                outside = True
+        if outside and flags & OUT_OF_DOMAIN == 0:
+            p.flags[i] = flags | OUT_OF_DOMAIN
+            ti.atomic_add(self.E.n_out[None], 1)
 
     @ti.func
     def _rotate(self, p: ti.template(), i, w, dt):
@@ -619,7 +640,8 @@ class World:
             p.q[i] = qn / qn.norm()
 
     @ti.func
-    def _step_body(self, p: ti.template(), nb: ti.template(), wl: ti.template(), law: ti.template()):
+    def _step_body(self, p: ti.template(), nb: ti.template(), wl: ti.template(), law: ti.template(),
+                   cl: ti.template()):
         dt = self.E.dt[None]
         b = nb.cur[None]
         par = self.E.parity[None]
@@ -640,11 +662,95 @@ class World:
                 self._pair_forces(p, nb, law, i, b, dt, True)
         for i in range(p.count[None]):
             self._integrate(p, wl, law, i, par, dt)
+        if ti.static(self._has_clumps()):
+            for c in range(cl.n_clumps[None]):
+                self._clump_step(p, cl, c, dt)
         ti.loop_config(serialize=True)
         for k in range(wl.count[None]):
             wl.p[k] = wl.p[k] + wl.vel[k] * dt
             wl.radius[k] = wl.radius[k] + wl.radial_vel[k] * dt
         self.E.parity[None] = 1 - par
+
+    # clumps ---------------------------------------------------------------------
+    def _has_clumps(self) -> bool:
+        return self.C is not None
+
+    @ti.func
+    def _clump_step(self, p: ti.template(), cl: ti.template(), c, dt):
+        """One step of clump c, as PFC: sum its pebbles' contact forces and their
+        moments about the centre of mass (a gather over the pebble ids, in a fixed
+        order: deterministic), integrate the rigid body, then place the pebbles."""
+        xc = cl.x[c]
+        F = ti.Vector.zero(self.dtype, self.dim)
+        T = ti.Vector.zero(self.dtype, self.adim)
+        for k in range(cl.start[c], cl.start[c] + cl.count[c]):
+            i = p.slot_of[cl.member[k]]
+            f = p.f[i]
+            F += f
+            T += p.t[i] + cross_rf(p.x[i] - xc, f)
+            p.f[i] = ti.Vector.zero(self.dtype, self.dim)
+            p.t[i] = ti.Vector.zero(self.dtype, self.adim)
+        flags = cl.flags[c]
+        if flags & FIXED == 0:
+            m = cl.mass[c]
+            v_new = self._new_velocity(F, cl.v[c], m, flags, dt)
+            x_new = xc + v_new * dt
+            if ti.static(self.track_energy):
+                ti.atomic_add(self.E.acc[W_GRAVITY], m * self.E.gravity[None].dot(x_new - xc))
+            self._clump_rotate(cl, c, T, flags, dt)
+            cl.x[c] = x_new
+            cl.v[c] = v_new
+            self._place_pebbles(p, cl, c)
+
+    @ti.func
+    def _clump_rotate(self, cl: ti.template(), c, T, flags, dt):
+        """Rotation of a clump under the moment T about its centre, with PFC local
+        damping.  2D: centred difference in the angle.  3D: leapfrog in the world
+        angular momentum, then the free-rotor drift (clumps.free_rotation)."""
+        w = cl.w[c]
+        q = cl.q[c]
+        inertia = cl.inertia[c]
+        Td = -self.E.local_damping[None] * ti.abs(T) * ti.math.sign(w)
+        if ti.static(self.dim == 2):
+            if flags & NO_ROTATION == 0:
+                w_new = w + (T + Td) * (dt / inertia[0])
+                if ti.static(self.track_energy):
+                    ti.atomic_add(self.E.acc[E_LOCAL], -Td.dot(0.5 * (w + w_new)) * dt)
+                w = w_new
+            cl.q[c] = q + w * dt
+            cl.L[c] = inertia * w
+        else:
+            L = cl.L[c]
+            if flags & NO_ROTATION == 0:
+                dL = (T + Td) * dt
+                if ti.static(self.track_energy):
+                    # damping work over the kick, at the orientation it acts at
+                    w_kick = w + quat_rotate(q, quat_rotate_inv(q, dL) / inertia)
+                    ti.atomic_add(self.E.acc[E_LOCAL], -Td.dot(0.5 * (w + w_kick)) * dt)
+                L += dL
+                q, lb = free_rotation(q, quat_rotate_inv(q, L), inertia, dt)
+                w = quat_rotate(q, lb / inertia)
+            else:   # angular velocity held: turn at it
+                q = quat_mul(quat_from_rotation(w * dt), q)
+                q /= q.norm()
+                L = quat_rotate(q, inertia * quat_rotate_inv(q, w))
+            cl.q[c] = q
+            cl.L[c] = L
+        cl.w[c] = w
+
+    @ti.func
+    def _place_pebbles(self, p: ti.template(), cl: ti.template(), c):
+        """Pebbles of clump c at x + R b, moving at v + w x R b and spinning at w."""
+        xc = cl.x[c]
+        v = cl.v[c]
+        w = cl.w[c]
+        q = cl.q[c]
+        for k in range(cl.start[c], cl.start[c] + cl.count[c]):
+            i = p.slot_of[cl.member[k]]
+            arm = body_to_world(q, cl.offset[k])
+            self._move(p, i, p.flags[i], p.x[i], xc + arm, v + cross_wr(w, arm))
+            p.w[i] = w
+            p.q[i] = q
 
     @ti.func
     def _check_body(self, p: ti.template()):
@@ -664,17 +770,20 @@ class World:
 
     @ti.func
     def _energy_body(self, p: ti.template(), nb: ti.template(), wl: ti.template(),
-                     law: ti.template()):
+                     law: ti.template(), cl: ti.template()):
         for k in ti.static(range(4)):
             self.E.now[k] = 0.0
         b = nb.cur[None]
         for i in range(p.count[None]):
-            if p.flags[i] & INACTIVE == 0:
+            flags = p.flags[i]
+            if flags & INACTIVE == 0:
                 v = p.v[i]
                 w = p.w[i]
-                ti.atomic_add(self.E.now[0], 0.5 * p.mass[i] * v.dot(v))
-                ti.atomic_add(self.E.now[1], 0.5 * p.inertia[i] * w.dot(w))
                 xi = p.x[i]
+                if flags & CLUMP_MEMBER == 0:   # a pebble's motion is its clump's
+                    ti.atomic_add(self.E.now[0], 0.5 * p.mass[i] * v.dot(v))
+                    ti.atomic_add(self.E.now[1], 0.5 * p.inertia[i] * w.dot(w))
+                    ti.atomic_add(self.E.now[3], -p.mass[i] * self.E.gravity[None].dot(xi))
                 ri = p.radius[i]
                 es = 0.0
                 for s in range(ti.min(nb.cnt[b, i], nb.slots)):
@@ -697,7 +806,13 @@ class World:
                                     h = p.wall_hist[i, s]
                             es += law.strain_energy(p.material[i], wl.material[k], ri, 0.0, delta, h)
                 ti.atomic_add(self.E.now[2], es)
-                ti.atomic_add(self.E.now[3], -p.mass[i] * self.E.gravity[None].dot(xi))
+        if ti.static(self._has_clumps()):
+            for c in range(cl.n_clumps[None]):
+                v = cl.v[c]
+                ti.atomic_add(self.E.now[0], 0.5 * cl.mass[c] * v.dot(v))
+                # 0.5 w.L (3D: L = R diag(I) R^T w; 2D: L = I w)
+                ti.atomic_add(self.E.now[1], 0.5 * cl.w[c].dot(cl.L[c]))
+                ti.atomic_add(self.E.now[3], -cl.mass[c] * self.E.gravity[None].dot(cl.x[c]))
 
     def _kernels(self) -> dict:
         """Argument-free kernels bound to this world's current containers.
@@ -705,14 +820,14 @@ class World:
         Launching a kernel with data-oriented template arguments costs a walk over
         their attributes on every call (~0.3 ms); closures over the containers cost
         nothing, and are recompiled only when a container is replaced."""
-        key = (id(self.P), id(self.N), id(self.W), id(self.law))
+        key = (id(self.P), id(self.N), id(self.W), id(self.law), id(self.C))
         if getattr(self, "_kernel_key", None) == key:
             return self._kernel_cache
-        world, P, N, W, L = self, self.P, self.N, self.W, self.law
+        world, P, N, W, L, C = self, self.P, self.N, self.W, self.law, self.C
 
         @ti.kernel
         def step():
-            world._step_body(P, N, W, L)
+            world._step_body(P, N, W, L, C)
 
         @ti.kernel
         def check() -> ti.types.vector(6, ti.f64):
@@ -720,7 +835,7 @@ class World:
 
         @ti.kernel
         def energy():
-            world._energy_body(P, N, W, L)
+            world._energy_body(P, N, W, L, C)
 
         @ti.kernel
         def build():
@@ -1029,7 +1144,8 @@ class World:
         d = x[pairs[:, 1]] - x[pairs[:, 0]]
         dist = np.linalg.norm(d, axis=1)
         ov = r[pairs[:, 0]] + r[pairs[:, 1]] - dist
-        sel = ov > 0
+        body = self.clump_of
+        sel = (ov > 0) & ((body[pairs[:, 0]] < 0) | (body[pairs[:, 0]] != body[pairs[:, 1]]))
         return {"i": pairs[sel, 0], "j": pairs[sel, 1], "overlap": ov[sel],
                 "normal": d[sel] / dist[sel, None]}
 
@@ -1151,6 +1267,7 @@ class World:
         d["wall_radius"] = self.W.radius.to_numpy()[: len(self.wall_specs)] if self.W else np.zeros(0)
         d["energy_acc"] = self.E.acc.to_numpy()
         d["clock"] = np.array([self.step_count, self.time])
+        d.update(self._clump_state())
         return d
 
     def load_state(self, d: dict):
@@ -1163,7 +1280,10 @@ class World:
             self.P = Particles(self.dim, max(self._capacity0, n), self.dtype,
                                law_class(self.contact_model).history_size(self.dim,
                                                                           self.track_energy))
-        self.P.from_numpy({k: d[k] for k in keys}, n)
+        data = {k: d[k] for k in keys if k in d}
+        data.setdefault("clump", np.full(n, -1, np.int32))   # states saved before clumps
+        self.P.from_numpy(data, n)
+        self._load_clump_state(d)
         for k in range(len(self.wall_specs)):
             self.W.p[k] = d["wall_p"][k]
             self.W.radius[k] = d["wall_radius"][k]
@@ -1203,6 +1323,10 @@ class World:
             k = ids[np.flatnonzero(~(r_new > 0))[0]]
             raise ValueError(f"particle {k}: radius must be > 0")
         slots = self.slots_of(ids)
+        pebble = self.P.clump.to_numpy()[slots] >= 0
+        if np.any(pebble):
+            raise ValueError(f"particle {ids[np.flatnonzero(pebble)[0]]} is a clump pebble; "
+                             "set_radii changes free particles only")
         r = self.P.radius.to_numpy()
         m = self.P.mass.to_numpy()
         inertia = self.P.inertia.to_numpy()
@@ -1217,7 +1341,7 @@ class World:
 
     def destroy(self):
         """Free this world's Taichi memory."""
-        for obj in (self.P, self.W, self.N, self.law, self.E):
+        for obj in (self.P, self.W, self.N, self.law, self.E, self.C):
             if obj is not None:
                 obj.destroy()
-        self.P = self.W = self.N = self.law = None
+        self.P = self.W = self.N = self.law = self.C = None

@@ -1,4 +1,6 @@
-"""Sample generation: particle size distributions and initial packings (no taichi)."""
+"""Sample generation: particle size distributions, initial packings and clump
+templates (no taichi)."""
+from .clumps import ClumpTemplate, angular, elongated
 
 from .packing import (
     DEFAULT_INSERTION_FRACTION,
@@ -34,4 +36,5 @@ __all__ = [
     "Packing", "InsertionError", "DEFAULT_INSERTION_FRACTION", "random_box", "random_cylinder",
     "lattice", "hex_lattice_2d", "read_xyzr", "write_xyzr",
     "porosity_box", "porosity_cylinder", "void_ratio", "porosity",
+    "ClumpTemplate", "elongated", "angular",
 ]
