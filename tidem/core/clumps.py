@@ -308,6 +308,8 @@ class ClumpMethods:
                                  "tidem.generate.clumps (ClumpTemplate.from_pebbles, elongated, "
                                  "angular)")
         dim = self.dim
+        if self.any_periodic:   # pebbles would wrap one by one, away from their clump
+            raise ValueError("add_clumps: clumps in a periodic cell are not supported")
         if t.centres.shape[1] != dim:
             raise ValueError(f"add_clumps: template is {t.centres.shape[1]}D, the world {dim}D")
         x = np.asarray(positions, float).reshape(-1, dim)
@@ -343,13 +345,13 @@ class ClumpMethods:
                            "flags": np.full(len(ids), CLUMP_MEMBER, np.int32),
                            "w": w[each], "q": q[each]}, self.P.n, start=int(ids[0]))
         self._ensure_clumps(n, len(ids))
-        C = self.C
-        m0 = C.m
+        K = self.K
+        m0 = K.m
         if not any(tt is t for tt in self.clump_templates):
             self.clump_templates.append(t)
         tid = next(k for k, tt in enumerate(self.clump_templates) if tt is t)
         L = angular_momentum_np(q, inertia, w)
-        C.from_numpy({"x": x, "v": v, "w": w, "q": q, "L": L, "mass": mass, "inertia": inertia,
+        K.from_numpy({"x": x, "v": v, "w": w, "q": q, "L": L, "mass": mass, "inertia": inertia,
                       "flags": np.where(np.broadcast_to(np.asarray(fixed, bool), (n,)), FIXED,
                                         0).astype(np.int32),
                       "start": (m0 + npb * np.arange(n)).astype(np.int32),
@@ -373,36 +375,36 @@ class ClumpMethods:
 
     def _ensure_clumps(self, extra: int, extra_members: int):
         need = self.n_clumps + extra
-        need_m = (self.C.m if self.C is not None else 0) + extra_members
-        if self.C is not None and need <= self.C.capacity and need_m <= self.C.member_capacity:
+        need_m = (self.K.m if self.K is not None else 0) + extra_members
+        if self.K is not None and need <= self.K.capacity and need_m <= self.K.member_capacity:
             return
-        old = self.C
+        old = self.K
         cap = max(16, need) if old is None else max(need, int(old.capacity * 1.5))
         mcap = max(64, need_m) if old is None else max(need_m, int(old.member_capacity * 1.5))
-        self.C = Clumps(self.dim, cap, mcap, self.dtype)
+        self.K = Clumps(self.dim, cap, mcap, self.dtype)
         if old is not None:
-            self.C.from_numpy(old.to_numpy(), old.n, old.m)
+            self.K.from_numpy(old.to_numpy(), old.n, old.m)
             old.destroy()
 
     # views ------------------------------------------------------------------
     @property
     def n_clumps(self) -> int:
-        return 0 if self.C is None else self.C.n
+        return 0 if self.K is None else self.K.n
 
     def _clump_field(self, name):
-        if self.C is None:
+        if self.K is None:
             width = {"x": self.dim, "v": self.dim,
                      "q": 1 if self.dim == 2 else 4}.get(name, self.adim)
             return np.zeros((0, width)) if name != "mass" else np.zeros(0)
-        return getattr(self.C, name).to_numpy()[: self.C.n]
+        return getattr(self.K, name).to_numpy()[: self.K.n]
 
     def _set_clump_field(self, name, values):
-        if self.C is None:
+        if self.K is None:
             raise ValueError("no clumps in this world (add_clumps)")
-        full = getattr(self.C, name).to_numpy()
-        n = self.C.n
+        full = getattr(self.K, name).to_numpy()
+        n = self.K.n
         full[:n] = np.broadcast_to(np.asarray(values, float), full[:n].shape)
-        getattr(self.C, name).from_numpy(full)
+        getattr(self.K, name).from_numpy(full)
 
     @property
     def clump_positions(self) -> np.ndarray:
@@ -471,8 +473,8 @@ class ClumpMethods:
         """Particle ids of the pebbles of a clump."""
         if not 0 <= clump < self.n_clumps:
             raise ValueError(f"clump {clump} does not exist ({self.n_clumps} clumps)")
-        a = int(self.C.start[clump])
-        return self.C.member.to_numpy()[a: a + int(self.C.count[clump])].astype(np.int64)
+        a = int(self.K.start[clump])
+        return self.K.member.to_numpy()[a: a + int(self.K.count[clump])].astype(np.int64)
 
     @property
     def clump_of(self) -> np.ndarray:
@@ -481,7 +483,7 @@ class ClumpMethods:
 
     def set_clump_flags(self, clumps, fixed=None, velocity_controlled=None, no_rotation=None):
         """Hold clumps fixed, prescribe their velocity, or hold their angular velocity."""
-        fl = self.C.flags.to_numpy()
+        fl = self.K.flags.to_numpy()
         sel = np.atleast_1d(np.asarray(clumps, np.int64))
         if np.any((sel < 0) | (sel >= self.n_clumps)):
             raise ValueError(f"set_clump_flags: clump ids must be in 0..{self.n_clumps - 1}")
@@ -491,13 +493,13 @@ class ClumpMethods:
                 fl[sel] |= flag
             elif on is False:
                 fl[sel] &= ~flag
-        self.C.flags.from_numpy(fl)
+        self.K.flags.from_numpy(fl)
 
     def _sync_pebbles(self):
         """Place every pebble from its clump's state (after a view was set)."""
-        C = self.C
-        st = C.to_numpy()
-        each = np.repeat(np.arange(C.n), st["count"])
+        K = self.K
+        st = K.to_numpy()
+        each = np.repeat(np.arange(K.n), st["count"])
         order = _member_order(st)
         members, offsets = st["member"][order], st["offset"][order]
         xp, vp = pebble_states_np(st["x"][each], st["v"][each], st["w"][each], st["q"][each],
@@ -516,7 +518,7 @@ class ClumpMethods:
             return math.inf
         from .contact import max_normal_stiffness
 
-        st = self.C.to_numpy()
+        st = self.K.to_numpy()
         order = _member_order(st)
         slots = self.slots_of(st["member"][order])
         r = self.P.radius.to_numpy()[slots]
@@ -533,21 +535,21 @@ class ClumpMethods:
         return float(dts.min())
 
     def _clump_state(self) -> dict:
-        if self.C is None:
+        if self.K is None:
             return {}
-        return {CLUMP_PREFIX + k: v for k, v in self.C.to_numpy().items()}
+        return {CLUMP_PREFIX + k: v for k, v in self.K.to_numpy().items()}
 
     def _load_clump_state(self, d: dict):
         keys = [k for k in d if k.startswith(CLUMP_PREFIX)]
         if not keys:
-            if self.C is not None:
-                self.C.n_clumps[None] = 0
-                self.C.n_members[None] = 0
+            if self.K is not None:
+                self.K.n_clumps[None] = 0
+                self.K.n_members[None] = 0
             return
         st = {k[len(CLUMP_PREFIX):]: np.asarray(d[k]) for k in keys}
         n, m = len(st["x"]), len(st["member"])
-        if self.C is not None:
-            self.C.n_clumps[None] = 0
-            self.C.n_members[None] = 0
+        if self.K is not None:
+            self.K.n_clumps[None] = 0
+            self.K.n_members[None] = 0
         self._ensure_clumps(n, m)
-        self.C.from_numpy(st, n, m)
+        self.K.from_numpy(st, n, m)
