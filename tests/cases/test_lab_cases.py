@@ -136,6 +136,7 @@ def _png(path):
         return np.asarray(image.convert("L"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", LAB_CASES)
 def test_lab_smoke_run_writes_every_output(smoke, name):
     code, out = smoke[name]
@@ -163,6 +164,7 @@ def test_lab_smoke_run_writes_every_output(smoke, name):
     assert summary["timings"]["total_s"] > 0 and summary["steps"] > 0
 
 
+@pytest.mark.slow
 def test_compression_summary_gives_strength_moduli_and_servo_accuracy(smoke):
     for name in ("biaxial_2d", "triaxial_3d", "triaxial_cube_3d"):
         summary = json.loads((smoke[name][1] / "summary.json").read_text())
@@ -178,6 +180,7 @@ def test_compression_summary_gives_strength_moduli_and_servo_accuracy(smoke):
     assert 0 < biaxial["envelope"]["phi_deg"] < 60
 
 
+@pytest.mark.slow
 def test_oedometer_and_cyclic_summaries(smoke):
     oedo = json.loads((smoke["oedometer_3d"][1] / "summary.json").read_text())["results"][0]
     assert oedo["Es"] > 0 and 0 < oedo["K0"] < 1.5

@@ -36,6 +36,9 @@ import pytest
 
 from physics_helpers import report
 
+# minutes of compute: run with `python -m pytest -m slow` (kept out of CI's time budget)
+pytestmark = pytest.mark.slow
+
 RADII = (1.0e-3, 1.5e-3)       # m, uniform radii
 BOX = (0.04, 0.06)             # m: 338 disks at the densities reached
 SIGMA3 = 1.0e5                 # Pa

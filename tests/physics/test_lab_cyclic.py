@@ -27,6 +27,9 @@ import pytest
 
 from physics_helpers import report
 
+# minutes of compute: run with `python -m pytest -m slow` (kept out of CI's time budget)
+pytestmark = pytest.mark.slow
+
 P, S_L, U_A, CYCLES = 200e3, 0.5, 1.0, 10
 
 

@@ -38,6 +38,9 @@ import pytest
 
 from physics_helpers import report
 
+# minutes of compute: run with `python -m pytest -m slow` (kept out of CI's time budget)
+pytestmark = pytest.mark.slow
+
 R = 1.0e-3                 # m, lattice spheres
 KN, KN_WALL = 1.0e6, 3.0e6  # N/m; the wall contact is their harmonic mean, 1.5e6
 LATTICE = {3: (3, 3, 6), 2: (4, 6)}

@@ -24,6 +24,9 @@ import pytest
 
 from physics_helpers import report
 
+# minutes of compute: run with `python -m pytest -m slow` (kept out of CI's time budget)
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def cylinder():

@@ -49,6 +49,9 @@ import pytest
 
 from physics_helpers import report
 
+# minutes of compute: run with `python -m pytest -m slow` (kept out of CI's time budget)
+pytestmark = pytest.mark.slow
+
 N_SPHERES = 500
 R_MEAN = 1.0e-3
 KN = 1.0e5

@@ -51,6 +51,9 @@ import pytest
 
 from physics_helpers import RHO, mass_of, report
 
+# minutes of compute: run with `python -m pytest -m slow` (kept out of CI's time budget)
+pytestmark = pytest.mark.slow
+
 TAU = 1.0e-3     # s, sqrt(m / kn) of the reference particle (r = 1 cm)
 
 

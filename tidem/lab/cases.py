@@ -252,20 +252,21 @@ def make_test(case: dict, sample, run: Run):
     if kind == "biaxial":
         # the Biaxial class has no membrane argument: build_sample put the membrane on
         options.pop("membrane_stiffness", None)
-    if kind in COMPRESSION:
+    if kind != "oedometer":
         rate = t["strain_rate"]
         if rate == "auto":
             rate = rate_for_inertial_number(sample.world, run.pressure, t["inertial_number"])
-        test = cls(sample, sigma3=run.pressure, strain_rate=rate, **options)
-    elif kind == "oedometer":
-        test = cls(sample, **options)
-    else:
-        rate = t["strain_rate"]
-        if rate == "auto":
-            rate = rate_for_inertial_number(sample.world, run.pressure, t["inertial_number"])
-        test = cls(sample, pressure=run.pressure, reference_strain_rate=rate,
-                   reference={"max_strain": t["reference_max_strain"],
-                              "post_peak_strain": t["reference_post_peak_strain"]}, **options)
+    try:
+        if kind in COMPRESSION:
+            test = cls(sample, sigma3=run.pressure, strain_rate=rate, **options)
+        elif kind == "oedometer":
+            test = cls(sample, **options)
+        else:
+            test = cls(sample, pressure=run.pressure, reference_strain_rate=rate,
+                       reference={"max_strain": t["reference_max_strain"],
+                                  "post_peak_strain": t["reference_post_peak_strain"]}, **options)
+    except ValueError as exc:       # a combination of keys the schema cannot see
+        raise CaseError("test", str(exc)) from None
     test.snapshots = out["snapshots"]
     return test
 
@@ -352,17 +353,17 @@ def envelope(rows: list[dict]) -> dict:
     origin (c = 0) when there is one pressure only."""
     from ..calibrate import fits
 
-    peaks = [(r["sigma1_at_q_peak"], r["sigma3_at_q_peak"]) for r in rows
+    peaks = [(r["sigma1_at_q_peak"], r["sigma3_at_q_peak"], r["sigma3"]) for r in rows
              if r.get("sigma1_at_q_peak") is not None]
     if not peaks:
         return {"error": "no peak state"}
-    s1, s3 = (np.array(v, float) for v in zip(*peaks))
+    s1, s3, nominal = (np.array(v, float) for v in zip(*peaks))
     try:
         fit = fits.mohr_coulomb_envelope(s1, s3, cohesion=len(peaks) > 1)
     except ValueError as exc:
         return {"error": str(exc)}
     return {"c": fit["c"], "phi_deg": fit["phi_deg"], "r2": fit.r2, "points": len(peaks),
-            "sigma1": s1.tolist(), "sigma3": s3.tolist()}
+            "sigma1": s1.tolist(), "sigma3": s3.tolist(), "sigma3_target": nominal.tolist()}
 
 
 # ---------------------------------------------------------------------- plots
@@ -392,7 +393,7 @@ def _compression_plots(out: Path, case: dict, tests: list, labels: list[str], en
     if "c" in env:
         tio.plot_mohr_circles(out / "mohr.png", env["sigma1"], env["sigma3"], cohesion=env["c"],
                               phi_deg=env["phi_deg"],
-                              labels=[f"sigma3 = {_kpa(s)} kPa" for s in env["sigma3"]],
+                              labels=[f"sigma3 = {_kpa(s)} kPa" for s in env["sigma3_target"]],
                               title=f"{name}: peak states")
         made.append("mohr.png")
     return made
@@ -415,7 +416,7 @@ def make_plots(out: Path, case: dict, tests: list, labels: list[str], env: dict)
 def _clear_outputs(out: Path, runs: list[Run]):
     """Remove snapshots an earlier run left (the new ones may be fewer)."""
     for run in runs:
-        for path in (out / run.label / "snapshots").glob("snap_*.png"):
+        for path in (out / run.label).rglob("snap_*.png"):   # the cyclic reference test's too
             path.unlink()
     for name in ("q_eps1.png", "stress_ratio.png", "mohr.png", "e_log_sigma.png", "hysteresis.png",
                  "plastic_strain.png"):

@@ -1,17 +1,18 @@
-# Oedometer (confined compression) of about 750 spheres in a rigid ring 24 mm
-# wide and 12 mm high: the ring and the bottom platen are fixed, the top platen
-# is servo-controlled (seed 001 eq. 9-14) through a loading, unloading and
-# reloading programme, each stage held until the sample has settled (inertial
-# number of the platen below 1e-5).  Read as void ratio against log sigma_v with
-# the constrained modulus Es = d sigma_v / d eps between 500 and 1000 kPa (seed
-# 002 §3: 120 MN/m2 for Karlsruhe sand).  The spheres are grown to size without
-# friction and consolidated isotropically to the first stage.  A few minutes on a
-# laptop; `tidem run oedometer_3d --smoke --out DIR` runs a small version.
+# Oedometer (confined compression) of about 680 spheres in seed 002's cell: a box
+# of six walls, 20 mm x 20 mm x 12 mm, whose four side walls are fixed (the ring)
+# as is the bottom platen; the top platen is servo-controlled (seed 001 eq. 9-14)
+# through a loading, unloading and reloading programme, each stage held until the
+# sample has settled (inertial number of the platen below 1e-5).  Read as void
+# ratio against log sigma_v with the constrained modulus Es = d sigma_v / d eps
+# between 500 and 1000 kPa (seed 002 §3: 120 MN/m2 for Karlsruhe sand).  The
+# spheres are grown to size without friction and consolidated isotropically to the
+# first stage.  Two minutes on a laptop; `tidem run oedometer_3d --smoke --out DIR`
+# runs a small version.  A cylindrical ring: --set specimen.shape=cylinder
+# --set "specimen.size=[0.024,0.012]" (diameter x height).
 #
 # Paper sizes: seed 002's oedometer is its triaxial cube (25 cm, six walls, the
 # side walls fixed; 5,782 to 19,516 spheres, kn = ks = 2e7 N/m, mu = 10):
-#   --set specimen.shape=box --set specimen.size=[0.25,0.25,0.25] --set specimen.count=9992
-#   --set specimen.porosity=null
+#   --set specimen.size=[0.25,0.25,0.25] --set specimen.count=9992 --set specimen.porosity=null
 #   --set materials[0].kn=2e7 --set materials[0].friction=10
 #   (and the sieve PSD given in triaxial_cube_3d.yaml).
 name: oedometer_3d
@@ -25,8 +26,8 @@ materials:
     kn: 1.0e6                 # N/m: kn / (sigma_v d) = 250 at 2 MPa
     friction: 0.5
 specimen:
-  shape: cylinder             # the ring; box = seed 002's cubic cell
-  size: [0.024, 0.012]        # diameter x height [m]
+  shape: box                  # seed 002's cell; cylinder = a ring
+  size: [0.02, 0.02, 0.012]   # x, y, z [m]; z is the loading direction
   psd: {type: uniform, rmin: 0.8e-3, rmax: 1.2e-3}
   porosity: 0.38
   method: expansion
@@ -38,8 +39,8 @@ test:
   settle_I: 1.0e-5
 output:
   history_every: 500
-smoke:                        # --smoke: about 230 spheres, five stages
-  specimen.size: [0.016, 0.008]
+smoke:                        # --smoke: about 220 spheres, five stages
+  specimen.size: [0.014, 0.014, 0.008]
   test.stages: [100.0e3, 200.0e3, 100.0e3, 200.0e3, 400.0e3]
   test.es_range: null
   test.settle_I: 1.0e-4
