@@ -7,8 +7,8 @@ copy its plots and a snapshot into docs/lab/img/.
     python scripts/make_lab_docs.py --full           # the cases as shipped (minutes each)
 
 The reduced size is the case's smoke specimen run through the full test (the
-strain, the rate and the programme of the shipped case), so the curves have their
-real shape on a few hundred particles.  The numbers of each run (the ``results``
+strain, the rate, the programme and the material of the shipped case), so the
+curves have their real shape on a few hundred particles.  The numbers of each run (the ``results``
 of its summary.json, the particle count, steps and seconds) are written to
 docs/lab/img/results.json; the pages quote them.
 """
@@ -34,7 +34,8 @@ REDUCED = {
                     "test.ramp_steps=500", "test.sigma3=[100e3,200e3]"],
     "triaxial_cube_3d": ["test.inertial_number=1e-3", "test.max_strain=0.1", "output.history_every=200",
                          "test.ramp_steps=500", "test.sigma3=[100e3,300e3]"],
-    "oedometer_3d": ["test.stages=[100e3,250e3,500e3,1000e3,500e3,250e3,500e3,1000e3,2000e3]",
+    "oedometer_3d": ["materials[0].kn=1e6",
+                     "test.stages=[100e3,250e3,500e3,1000e3,500e3,250e3,500e3,1000e3,2000e3]",
                      "test.es_range=[500e3,1000e3]", "test.settle_I=1e-5", "output.history_every=200"],
     "cyclic_triaxial_3d": ["test.inertial_number=1e-3", "test.reference_max_strain=0.06",
                            "test.cycles=10", "output.history_every=100"],

@@ -39,8 +39,12 @@ test:
   settle_I: 1.0e-5
 output:
   history_every: 500
-smoke:                        # --smoke: about 220 spheres, five stages
-  specimen.size: [0.014, 0.014, 0.008]
+smoke:                        # --smoke: 250 spheres, five stages; the sample and material of
+  seed: 2                     # the cube's smoke run (the same seed, size, count and kn: the
+  materials[0].kn: 2.0e5      # same World, its kernels compiled once for both)
+  specimen.size: [0.012, 0.012, 0.012]
+  specimen.porosity: null
+  specimen.count: 250
   test.stages: [100.0e3, 200.0e3, 100.0e3, 200.0e3, 400.0e3]
   test.es_range: null
   test.settle_I: 1.0e-4
