@@ -46,7 +46,10 @@ def init(arch: str | None = None, seed: int | None = None, threads: int | None =
             raise BackendError(
                 f"Taichi is already running on {current}; arch {requested!r} needs a new process")
         return current
+    # Taichi's default 100 MB cache evicts the lab and contact-law variants of the step
+    # kernel, so warm runs recompiled; 1 GiB keeps a full test run's kernels.
     kwargs = dict(default_fp=ti.f64, default_ip=ti.i32, offline_cache=offline_cache,
+                  offline_cache_max_size_of_files=1 << 30,
                   random_seed=int(_state["seed"]), debug=debug, log_level=ti.WARN)
     if threads is None and os.environ.get("TIDEM_THREADS"):
         threads = int(os.environ["TIDEM_THREADS"])
