@@ -113,6 +113,21 @@ def onto_plane(h, n):
     return ht * (1.0 + 0.5 * hn * hn / (ht.dot(ht) + 1e-300))
 
 
+@ti.func
+def capped_spring(old, trial, cap, k):
+    """An incremental spring of stiffness ``k`` (the shear force, the rolling moment)
+    after its trial update, limited to ``|value| <= cap`` (Coulomb slip, seed 000
+    eq. 2; rolling slip, seed 003 eq. 2).  Returns the value and the slip work of
+    the step: the mean of old and new value times the slip (trial - value) / k."""
+    t2 = trial.dot(trial)
+    value = trial
+    work = 0.0
+    if t2 > cap * cap:
+        value = trial * (cap / ti.sqrt(t2))
+        work = 0.5 * (old + value).dot(trial - value) / k
+    return value, work
+
+
 @ti.data_oriented
 class LinearLaw:
     name = "linear"
@@ -222,14 +237,7 @@ class LinearLaw:
         fn = fn_el - cn * vn
         ht = onto_plane(self.shear(h), n)
         ft_trial = ht + ks * dt * vt
-        cap = prm[C_MU] * fn_el
-        ft2 = ft_trial.dot(ft_trial)
-        ft = ft_trial
-        e_slip = 0.0
-        if ft2 > cap * cap:
-            ft = ft_trial * (cap / ti.sqrt(ft2))
-            # slip work: mean shear force times the slip displacement (ft_trial - ft) / ks
-            e_slip = 0.5 * (ht + ft).dot(ft_trial - ft) / ks
+        ft, e_slip = capped_spring(ht, ft_trial, prm[C_MU] * fn_el, ks)
         # leapfrog: the kinetic energy changes by F(k) . (v(k-1/2) + v(k+1/2))/2 dt, so
         # the dashpot force of step k is booked half now and half at the next step,
         # from the stored force (second order; cn vn^2 dt alone is first order)

@@ -19,7 +19,8 @@ force when seen from the other particle, so the linear ``swap_history`` holds.
 import numpy as np
 import taichi as ti
 
-from .linear import LinearLaw, max_normal_stiffness, onto_plane, pair_table as linear_pair_table
+from .linear import (LinearLaw, capped_spring, max_normal_stiffness, onto_plane,
+                     pair_table as linear_pair_table)
 
 # columns after the linear law's: rolling friction mu_r, rolling stiffness (0: PFC default)
 C_MUR, C_KR = 6, 7
@@ -83,16 +84,7 @@ class RollingLaw(LinearLaw):
         if ti.static(self.dim == 3):
             m_old = onto_plane(m_old, n)
             w_bend = wrel - wrel.dot(n) * n
-        m_trial = m_old + kr * dt * w_bend
-        cap = prm[C_MUR] * r_eff * fn_el
-        m2 = m_trial.dot(m_trial)
-        m = m_trial
-        e_roll = 0.0
-        if m2 > cap * cap:
-            m = m_trial * (cap / ti.sqrt(m2))
-            # rolling slip work: mean moment times the slip rotation (m_trial - m) / kr
-            e_roll = 0.5 * (m_old + m).dot(m_trial - m) / kr
-        return m, e_roll
+        return capped_spring(m_old, m_old + kr * dt * w_bend, prm[C_MUR] * r_eff * fn_el, kr)
 
     @ti.func
     def force(self, mi, mj, ri, rj, m_eff, delta, n, vrel, wrel, dt, h):
