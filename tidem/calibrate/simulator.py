@@ -1,0 +1,210 @@
+"""One design point: a lab test run for one set of micro-parameters.
+
+A :class:`LabSimulator` holds a resolved lab case (:mod:`tidem.io.lab_schema`)
+and the names of the parameters being calibrated.  Called with a mapping of
+parameter values it writes them into a copy of the case, checks the copy
+against the lab schema, makes the sample and runs the compression test at each
+confining pressure of the case (:mod:`tidem.lab.cases`), and returns the
+shearing curves as plain lists.  It holds no Taichi object, so it pickles: every
+design point runs in a worker process of an executor (:mod:`.executors`), which
+initialises Taichi once and builds one World per point (kernels come from the
+offline cache after the first).
+
+Parameter names
+---------------
+``kn``, ``ks`` and ``friction`` (alias ``mu``), ``rolling_friction``,
+``rolling_stiffness``, ``modulus`` (E*, with ``stiffness: modulus``) are keys of
+the particles' material; ``ks_kn`` is the ratio ks / kn (ks follows kn when
+the ratio is not calibrated, so kn alone keeps the case's ratio).  Any other name
+is a key path of the case (``materials[0].friction``, ``specimen.porosity``), so
+keys the lab cases gain (bond strengths, Weibull sigma0) can be calibrated as
+they appear.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["LabSimulator", "MATERIAL_KEYS", "ALIASES", "apply_parameters", "case_key"]
+
+MATERIAL_KEYS = ("kn", "ks", "friction", "rolling_friction", "rolling_stiffness", "modulus")
+ALIASES = {"mu": "friction", "E": "modulus", "E_star": "modulus"}
+RATIO = "ks_kn"
+
+
+def _material_index(case: dict) -> int:
+    name = case["specimen"]["material"]
+    return next(i for i, m in enumerate(case["materials"]) if m["name"] == name)
+
+
+def apply_parameters(case: dict, values: dict) -> dict:
+    """A copy of the resolved lab ``case`` with the parameter ``values`` written in
+    (validated again: a value out of the schema's bounds is a CaseError)."""
+    from ..io import load_case
+    from ..io.schema import set_by_path
+
+    out = copy.deepcopy(case)
+    out.pop("smoke", None)
+    k = _material_index(out)
+    material = out["materials"][k]
+    ratio = None
+    if material.get("kn") and material.get("ks"):
+        ratio = material["ks"] / material["kn"]
+    for name, value in values.items():
+        key = ALIASES.get(name, name)
+        if key == RATIO:
+            continue
+        if key in MATERIAL_KEYS:
+            material[key] = float(value)
+        else:
+            set_by_path(out, key, float(value), origin="calibration parameter")
+    if RATIO in values:
+        material["ks"] = float(values[RATIO]) * material["kn"]
+    elif "kn" in values and "ks" not in values and ratio is not None:
+        material["ks"] = ratio * material["kn"]
+    return load_case(out)
+
+
+def case_key(case: dict) -> str:
+    """A short hash of everything in a resolved case that can change a result."""
+    relevant = {k: v for k, v in case.items() if k not in ("output", "smoke", "name")}
+    text = json.dumps(relevant, sort_keys=True, default=float)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class LabSimulator:
+    """Runs the lab ``case`` (a resolved compression case: biaxial, triaxial,
+    triaxial_cube) for a parameter set; ``pressures`` limits the confining
+    pressures run (default: the case's ``test.sigma3``).
+
+    >>> sim = LabSimulator(case)
+    >>> result = sim({"kn": 5e7, "ks_kn": 0.5, "mu": 0.5})
+    >>> result["curves"][0]["sigma3"], result["curves"][0]["q"][-1]
+    """
+
+    case: dict
+    pressures: tuple | None = None
+    arch: str | None = "cpu"
+    calls: int = field(default=0, compare=False)
+
+    def __post_init__(self):
+        from ..lab.cases import COMPRESSION
+
+        kind = self.case["test"]["type"]
+        if kind not in COMPRESSION:
+            raise ValueError(f"calibration simulator: test.type {kind!r} is not a compression test "
+                             f"({', '.join(COMPRESSION)})")
+        if self.pressures is not None:
+            self.pressures = tuple(float(p) for p in self.pressures)
+
+    def key(self) -> str:
+        """Identifies the simulation apart from the parameters (for the cache)."""
+        case = copy.deepcopy(self.case)
+        if self.pressures is not None:
+            case["test"]["sigma3"] = list(self.pressures)
+        case["arch"] = self.arch or case["arch"]
+        return case_key(case)
+
+    def __call__(self, values: dict) -> dict:
+        self.calls += 1
+        case = apply_parameters(self.case, values)
+        reference = _preparation_case(self.case, values)
+        if self.pressures is not None:
+            case["test"]["sigma3"] = list(self.pressures)
+        return run_compression_curves(case, reference, arch=self.arch)
+
+
+# one prepared sample per worker process: (preparation key, sample, saved state, porosity)
+_PREPARED: dict = {}
+
+
+def _preparation_case(case: dict, values: dict) -> dict:
+    """The case the sample is made from: the reference case with only the
+    parameters that are not material properties applied (those change the packing)."""
+    geometric = {k: v for k, v in values.items()
+                 if ALIASES.get(k, k) not in MATERIAL_KEYS + (RATIO,) and not _is_material_path(k)}
+    return apply_parameters(case, geometric) if geometric else case
+
+
+def _is_material_path(name: str) -> bool:
+    return name.startswith("materials[")
+
+
+def prepared_sample(case: dict, arch: str | None = None):
+    """The densified sample of ``case`` for this process: made (and its World
+    compiled) once, then reused by every point with the same preparation."""
+    from ..lab import cases as LC
+
+    key = (case_key(case), arch)
+    held = _PREPARED.get("sample")
+    if held is not None and held[0] == key:
+        return held[1:]
+    if held is not None:
+        held[1].world.destroy()
+        _PREPARED.clear()
+    sample, porosity = LC.build_sample(case, arch)
+    densified = LC.densify(case, sample, porosity)
+    _PREPARED["sample"] = (key, sample, sample.save(), densified)
+    return _PREPARED["sample"][1:]
+
+
+def _set_materials(case: dict, sample) -> None:
+    """Write the point's materials into the reused World, as a fresh build would
+    have made them: the default walls take the particles' stiffness
+    (tidem.generate.prep), the membrane its fraction of the platens'."""
+    from ..lab import cases as LC
+
+    w = sample.world
+    for m in case["materials"]:
+        props = LC._material_kwargs(case, m["name"])
+        props.pop("name")
+        w.set_material(m["name"], **props)
+    particle = LC._material_kwargs(case, case["specimen"]["material"])
+    sample.friction = particle["friction"]   # what preparation restores after its recipe
+    if case["specimen"]["wall_material"] is None:
+        wall = w.wall_specs[sample.specimen.axial_walls[0]]["material"]
+        name = w.materials[wall]["name"]
+        if particle.get("stiffness") == "modulus":
+            w.set_material(name, modulus=particle["modulus"],
+                           stiffness_ratio=particle.get("stiffness_ratio", 1.0))
+        else:
+            w.set_material(name, kn=particle["kn"], ks=particle["kn"])
+    if case["test"].get("membrane") is not None:
+        from ..lab.triaxial import use_membrane
+
+        use_membrane(sample, case["test"]["membrane"])
+
+
+def run_compression_curves(case: dict, reference: dict | None = None, arch: str | None = None) -> dict:
+    """The shearing curves (eps1, q, eps_v; compression positive, from the start
+    of shearing) of a resolved compression case, one per confining pressure.
+
+    The sample is the one ``reference`` makes (default: ``case``), densified with
+    the reference's material; the case's own materials are set before each
+    pressure's consolidation.  Every point starts from the same saved state, so
+    its result does not depend on what the process ran before."""
+    from ..lab import cases as LC
+
+    t0 = time.perf_counter()
+    sample, saved, densified = prepared_sample(reference or case, arch)
+    curves = []
+    for run in LC.plan_runs(case):
+        sample.restore(saved)
+        _set_materials(case, sample)
+        LC.consolidate(case, sample, run.stress, densified)
+        test = LC.make_test(case, sample, run)
+        test.snapshots = False
+        test.run(None)
+        rows = LC._shear_rows(test)        # the lab runner's own cut of the shearing rows
+        curves.append({"sigma3": float(run.pressure),
+                       **{key: np.asarray(rows[key], float).tolist() for key in ("eps1", "q", "eps_v")},
+                       "sigma3_measured": np.asarray(rows["sigma3"], float).tolist()})
+    return {"curves": curves, "n_particles": int(sample.world.n),
+            "seconds": round(time.perf_counter() - t0, 3)}
