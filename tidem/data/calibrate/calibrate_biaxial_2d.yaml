@@ -1,0 +1,61 @@
+# Calibration of kn, ks/kn and mu of a biaxial test (2D disks) against the
+# curves in biaxial_2d_synthetic.csv: q and eps_v against eps1 at 100 and
+# 200 kPa, made by tidem itself with kn = 5e7 N/m, ks/kn = 0.5, mu = 0.5 on
+# this very lab case (SOURCE.md), so the answer is known.  The start is 30 %
+# off on every parameter.  The improved method (central composite design with
+# cross terms inside the bounds, then Levenberg-Marquardt on the simulator)
+# runs on a local process pool; `--set method.type=seed000` runs seed 000's
+# one-factor design with BFGS instead.
+#
+# About 200 disks per test; each design point is two biaxial tests (minutes on
+# one core).  `tidem calibrate calibrate_biaxial_2d --smoke --out DIR` runs one
+# seed 000 pass on the 100 kPa curve up to 0.5 % strain with a smaller sample:
+# it checks the whole chain (data, design, simulations, material.yaml,
+# report.md) rather than giving a good answer.
+name: calibrate_biaxial_2d
+data:
+  file: biaxial_2d_synthetic.csv      # relative to this file
+  units: {stress: kPa, strain: percent}
+  load_steps: 10
+  targets: [q, eps_v]
+lab:
+  name: calibrate_biaxial_2d_lab
+  dim: 2
+  seed: 1
+  arch: cpu
+  engine: {local_damping: 0.7}
+  materials:
+    - {name: sand, density: 2650, kn: 5.0e7, friction: 0.5}
+  specimen:
+    shape: box
+    size: [0.02, 0.04]
+    psd: {type: uniform, rmin: 0.8e-3, rmax: 1.2e-3}
+    porosity: 0.2
+    method: expansion
+    recipe: dense
+  test:
+    type: biaxial
+    sigma3: [100.0e3, 200.0e3]
+    strain_rate: auto
+    inertial_number: 2.0e-3
+    max_strain: 0.02
+    membrane: 0.05
+    ramp_steps: 100
+  output: {history_every: 50, snapshots: false, plots: false}
+parameters:
+  kn: {initial: 3.5e7, lower: 1.0e7, upper: 2.0e8}      # truth 5e7 (-30 %)
+  ks_kn: {initial: 0.65, lower: 0.1, upper: 1.0}        # truth 0.5 (+30 %)
+  mu: {initial: 0.35, lower: 0.05, upper: 1.5}          # truth 0.5 (-30 %)
+method:
+  type: improved
+executor:
+  type: local
+  workers: 2
+smoke:
+  lab.specimen.size: [0.012, 0.024]
+  lab.test.sigma3: [100.0e3]
+  data.pressures: [100.0e3]
+  data.max_strain: 0.005
+  data.load_steps: 5
+  method.type: seed000
+  method.iterations: 1
