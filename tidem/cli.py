@@ -1,4 +1,4 @@
-"""Command line: ``tidem run | validate | bench | info``.
+"""Command line: ``tidem run | validate | calibrate | bench | info``.
 
 Errors are one line on stderr, ``tidem: error: ...``; exit status 2 for problems
 in the input (case file, arguments), 3 when a simulation fails.
@@ -51,6 +51,20 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--arch", choices=("cpu", "gpu", "auto"), help="compute backend (default: the case's)")
     run.add_argument("--steps", type=int, metavar="N", help="run N steps instead of run.time / run.steps")
     run.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in DIR")
+
+    cal = sub.add_parser("calibrate", help="calibrate micro-parameters against measured curves",
+                         description="Calibrate the parameters of a calibrate case against its measured "
+                                     "curves; writes material.yaml, report.md, fit.png, residuals.png, "
+                                     "calibration.json and the point cache (cache/: a rerun in the same "
+                                     "folder resumes without recomputing finished points).")
+    case_args(cal)
+    cal.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    cal.add_argument("--executor", choices=("local", "dask", "ray", "serial"),
+                     help="where design points run (default: the case's executor.type)")
+    cal.add_argument("--workers", type=int, metavar="N", help="worker processes (local pool or local cluster)")
+    cal.add_argument("--address", metavar="ADDR", help="cluster address (default: DASK_SCHEDULER_ADDRESS or "
+                                                       "RAY_ADDRESS)")
+    cal.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
     val = sub.add_parser("validate", help="check a case file without running it")
     case_args(val)
@@ -137,6 +151,28 @@ def _lab_done(s: dict, out) -> str:
             f"in {s['wall_seconds']:.1f} s; {runs}; outputs in {out}")
 
 
+def _cmd_calibrate(a) -> int:
+    from .calibrate.calibration import resolve_calibrate_case, run_calibration
+    from .io.calibrate_schema import load_calibrate_case
+
+    overrides = list(a.overrides)
+    for key, value in (("executor.type", a.executor), ("executor.workers", a.workers),
+                       ("executor.address", a.address)):
+        if value is not None:
+            overrides.append(f"{key}={value}")
+    case = load_calibrate_case(resolve_calibrate_case(a.case), overrides, smoke=a.smoke)
+    s = run_calibration(case, a.out, log=lambda m: print(f"tidem: {m}", file=sys.stderr, flush=True),
+                        progress=a.progress)
+    parts = []
+    for c in s["calibrations"]:
+        values = ", ".join(f"{n} = {p['value']:.4g} +- {p['std']:.2g}" for n, p in c["parameters"].items())
+        worst = max(r["rms_q_over_peak"] for r in c["per_curve"])
+        parts.append(f"{values} (RMS of q <= {100 * worst:.2f} % of peak)")
+    print(f"done: {s['case']}: {s['method']}, {s['simulations']} simulations in {s['wall_seconds']:.0f} s; "
+          + "; ".join(parts) + f"; {s['material']} and {s['report']}")
+    return 0
+
+
 def _cmd_info(a) -> int:
     from .backend import info
 
@@ -171,12 +207,19 @@ def main(argv=None) -> int:
         if a.command is None:
             _parser().print_help()
             return EXIT_INPUT
-        return {"run": _cmd_run, "validate": _cmd_validate, "info": _cmd_info,
+        return {"run": _cmd_run, "validate": _cmd_validate, "calibrate": _cmd_calibrate, "info": _cmd_info,
                 "cases": _cmd_cases}[a.command](a)
     except _UsageError as exc:
         return _error(str(exc), EXIT_INPUT)
     except CaseError as exc:
         return _error(str(exc), EXIT_INPUT)
+    except ValueError as exc:
+        from .calibrate.data import DataError
+        from .calibrate.material import MaterialFileError
+
+        if isinstance(exc, (DataError, MaterialFileError)):
+            return _error(str(exc), EXIT_INPUT)
+        raise
     except KeyboardInterrupt:
         return _error("interrupted", 130)
     except Exception as exc:

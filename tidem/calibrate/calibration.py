@@ -302,6 +302,41 @@ def prepare_lab_case(lab: dict, curves, max_strain_margin: float = 1.02) -> dict
     return load_case(data)
 
 
+def select_curves(curves, pressures=(), max_strain=None, where="data"):
+    """The curves at ``pressures`` (all when empty), cut at ``max_strain``."""
+    from .data import Curve, DataError
+
+    if pressures:
+        missing = [p for p in pressures if not any(math.isclose(c.sigma3, p, rel_tol=1e-9) for c in curves)]
+        if missing:
+            raise DataError(f"data file {where}: no curve at sigma3 = {missing[0]:g} Pa "
+                            f"(it has {', '.join(f'{c.sigma3:g}' for c in curves)})")
+        curves = [c for c in curves if any(math.isclose(c.sigma3, p, rel_tol=1e-9) for p in pressures)]
+    if max_strain is None:
+        return curves
+    out = []
+    for c in curves:
+        on = c.eps1 <= max_strain * (1 + 1e-9)
+        if on.sum() < 3:
+            raise DataError(f"data file {where}: fewer than 3 points of the curve at {c.label()} "
+                            f"below data.max_strain = {max_strain:g}")
+        pick = lambda a: None if a is None else a[on]
+        out.append(Curve(c.sigma3, c.eps1[on], c.q[on], pick(c.eps_v), pick(c.cycle), c.source, c.meta))
+    return out
+
+
+def _simulator_factory(case: dict, lab: dict):
+    """``make(pressures)``: the simulator of the case for those confining pressures
+    (None: the lab case's), the DEM lab test or the closed-form stand-in."""
+    from .simulator import LabSimulator
+    from .synthetic import ClosedFormBiaxial
+
+    if case["simulator"] == "closed_form":
+        return lambda pressures: ClosedFormBiaxial(tuple(pressures or lab["test"]["sigma3"]),
+                                                   max_strain=lab["test"]["max_strain"])
+    return lambda pressures: LabSimulator(lab, pressures=pressures)
+
+
 def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True) -> dict:
     """Run a resolved calibrate case (:mod:`tidem.io.calibrate_schema`): writes
     ``material.yaml``, ``report.md``, the plots and ``calibration.json`` in
@@ -311,18 +346,14 @@ def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True)
     from .data import read_curves
     from .material import write_material
     from .report import write_report
-    from .simulator import LabSimulator
-
     t0 = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     log = log or (lambda message: None)
     d = case["data"]
-    curves = read_curves(d["file"], d["units"])
-    if d["pressures"]:
-        keep = [c for c in curves if any(math.isclose(c.sigma3, p, rel_tol=1e-9) for p in d["pressures"])]
-        curves = keep
+    curves = select_curves(read_curves(d["file"], d["units"]), d["pressures"], d["max_strain"], d["file"])
     lab = prepare_lab_case(case["lab"], curves)
+    make_sim = _simulator_factory(case, lab)
     params = [Parameter(name, **spec) for name, spec in case["parameters"].items()]
     m = case["method"]
     method = Method(**{k: v for k, v in m.items() if k != "pressure_dependence"})
@@ -336,7 +367,7 @@ def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True)
             for c in curves:
                 steps = LoadSteps([c], d["load_steps"], tuple(d["targets"]))
                 log(f"calibrating at {c.label()}")
-                cal = calibrate_curves(steps, LabSimulator(lab, pressures=(c.sigma3,)), params, method,
+                cal = calibrate_curves(steps, make_sim((c.sigma3,)), params, method,
                                        executor, cache, log, progress)
                 results.append((steps, cal))
             if len(curves) > 1:
@@ -346,7 +377,7 @@ def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True)
                                   "pa": fits.PA_SEED000, "r2": f.r2} for n, f in pd.items()}
         else:
             steps = LoadSteps(curves, d["load_steps"], tuple(d["targets"]))
-            cal = calibrate_curves(steps, LabSimulator(lab), params, method, executor, cache, log, progress)
+            cal = calibrate_curves(steps, make_sim(None), params, method, executor, cache, log, progress)
             results.append((steps, cal))
     finally:
         if own:

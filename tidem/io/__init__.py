@@ -13,7 +13,8 @@ from .checkpoint import (
 from .history import HistoryWriter, read_history
 from .lab_schema import LAB_CASE_SCHEMA, is_lab_case
 from .plots import (
-    plot_hysteresis, plot_mohr_circles, plot_oedometer, plot_plastic_strain, plot_stress_ratio,
+    plot_calibration_fit, plot_hysteresis, plot_mohr_circles, plot_oedometer, plot_plastic_strain,
+    plot_stress_ratio,
     plot_triaxial, plot_xy,
 )
 from .progress import NullProgress, progress
@@ -30,7 +31,7 @@ __all__ = [
     "save_checkpoint", "load_checkpoint", "write_checkpoint", "checkpoint_path",
     "list_checkpoints", "latest_checkpoint", "prune_checkpoints",
     "HistoryWriter", "read_history",
-    "plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
+    "plot_xy", "plot_triaxial", "plot_calibration_fit", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
     "plot_plastic_strain", "plot_mohr_circles",
     "progress", "NullProgress",
     "REQUIRED", "Any", "CaseError", "ListOf", "OneOf", "Open", "Param", "Section", "Union", "Vector",

@@ -128,6 +128,9 @@ CALIBRATE_CASE_SCHEMA = Section({
     "parameters": _Parameters(doc="calibrated parameters: name -> {initial, lower, upper}"),
     "method": METHOD,
     "executor": EXECUTOR,
+    "simulator": Param(str, "lab", choices=("lab", "closed_form"),
+                       doc="lab: the DEM lab test; closed_form: a closed-form stand-in "
+                           "(tidem.calibrate.synthetic) that checks the case and its outputs in seconds"),
     "smoke": Any(default={}, doc="overrides (dotted keys) applied by --smoke for a reduced run"),
 }, rules=[_known_parameters])
 

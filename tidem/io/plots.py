@@ -23,7 +23,7 @@ import numpy as np
 
 from .atomic import atomic_open
 
-__all__ = ["plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
+__all__ = ["plot_xy", "plot_triaxial", "plot_calibration_fit", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
            "plot_plastic_strain", "plot_mohr_circles"]
 
 _STRESS_UNITS = {"Pa": 1.0, "kPa": 1e-3, "MPa": 1e-6}
@@ -274,4 +274,27 @@ def plot_mohr_circles(path: str | os.PathLike, sigma1, sigma3, *, cohesion: floa
         axes.set_title(title)
     _finish(axes, f"normal stress sigma [{stress_unit}]", f"shear stress tau [{stress_unit}]",
             legend=labels is not None or cohesion is not None)
+    return _save(figure, path)
+
+
+def plot_calibration_fit(path: str | os.PathLike, curves: Sequence[Mapping[str, object]], *,
+                         stress_unit: str = "kPa", title: str = "", dpi: int = 110) -> Path:
+    """Measured (markers) against calibrated (lines) q-eps1 and, where both have
+    it, eps_v-eps1, one colour per curve.  Each entry of ``curves``: ``label``,
+    ``measured`` and ``simulated`` mappings of ``eps1``, ``q`` (Pa), ``eps_v``."""
+    scale = _scale("plot_calibration_fit", stress_unit)
+    figure, (aq, av) = _figure((10.0, 4.2), dpi, ncols=2)
+    for k, c in enumerate(curves):
+        colour = f"C{k % 10}"
+        for kind, style in (("measured", dict(marker="o", ls="none", ms=3.5, mfc="none")),
+                            ("simulated", dict(ls="-", lw=1.6))):
+            data = c[kind]
+            e1, q = _columns("plot_calibration_fit", f"{c['label']} {kind}", eps1=data["eps1"], q=data["q"])
+            aq.plot(100.0 * e1, scale * q, color=colour, label=f"{c['label']} {kind}", **style)
+            if data.get("eps_v") is not None:
+                av.plot(100.0 * e1, 100.0 * np.asarray(data["eps_v"], float), color=colour, **style)
+    _finish(aq, "axial strain eps1 [%]", f"deviator q [{stress_unit}]", True)
+    _finish(av, "axial strain eps1 [%]", "volumetric strain eps_v [%] (contraction +)", False)
+    if title:
+        figure.suptitle(title)
     return _save(figure, path)
