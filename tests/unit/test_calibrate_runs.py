@@ -1,0 +1,211 @@
+"""Calibration runs: measured-data checks, the point cache (an interrupted run
+resumes without recomputing), retries, executors (local pool and a local Dask
+cluster give the same batch), the material file and ``tidem calibrate``."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import yaml
+
+from tidem import cli
+from tidem.calibrate.cache import PointCache
+from tidem.calibrate.calibration import Method, Parameter, calibrate_curves
+from tidem.calibrate.data import Curve, DataError, read_curves, write_curves
+from tidem.calibrate.executors import BatchError, SerialExecutor, make_executor, run_batch
+from tidem.calibrate.material import (MaterialFileError, load_material, material_at,
+                                      resolve_material_files)
+from tidem.calibrate.objective import LoadSteps
+from tidem.calibrate.synthetic import ClosedFormBiaxial
+
+TRUTH = {"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}
+START = [Parameter("kn", 3.5e7, 1e7, 2e8), Parameter("ks_kn", 0.65, 0.1, 1.0),
+         Parameter("mu", 0.35, 0.05, 1.5)]
+
+
+def curves_of(result):
+    return [Curve(c["sigma3"], np.array(c["eps1"]), np.array(c["q"]), np.array(c["eps_v"]))
+            for c in result["curves"]]
+
+
+# -- measured data ----------------------------------------------------------------
+GOOD = "# units: stress=kPa strain=percent\nsigma3,eps1,q,eps_v\n100,0,0,0\n100,0.5,80,0.1\n100,1,120,0.1\n"
+
+
+def test_data_in_kpa_and_percent_become_si():
+    (c,) = read_curves("x.csv", text=GOOD)
+    assert c.sigma3 == 100e3 and c.q[-1] == 120e3 and c.eps1[-1] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("text, units, message", [
+    (GOOD.replace("q,", "dev,"), None, "missing column 'q'"),
+    (GOOD.replace("100,1,120", "100,0.2,120"), None, "does not increase after its sample 2"),
+    (GOOD.replace("stress=kPa", "stress=Pa").replace("100,", "50,"), None, "implausible; check the stress unit"),
+    (GOOD.replace("# units: stress=kPa strain=percent\n", ""), None, "stress unit not stated"),
+    (GOOD, {"stress": "Pa"}, "the file says stress=kPa, the case file stress=Pa"),
+    (GOOD.replace("strain=percent", "strain=1").replace("100,1,120", "100,100,120"), None, "100 % or more"),
+    (GOOD.replace("100,0.5,80", "100,0.5,x"), None, "column 'q', data row 2: 'x' is not a number"),
+])
+def test_bad_data_is_one_line(text, units, message):
+    with pytest.raises(DataError, match=message) as info:
+        read_curves("x.csv", units, text=text)
+    assert "\n" not in str(info.value) and "x.csv" in str(info.value)
+
+
+def test_write_then_read_round_trip(tmp_path):
+    c = curves_of(ClosedFormBiaxial()(TRUTH))
+    write_curves(tmp_path / "c.csv", c)
+    back = read_curves(tmp_path / "c.csv")
+    assert [b.sigma3 for b in back] == [100e3, 200e3]
+    np.testing.assert_allclose(back[1].q, c[1].q, rtol=1e-9)
+
+
+# -- cache, interruption, retries -------------------------------------------------
+class Interrupted(BaseException):
+    pass
+
+
+@dataclass
+class StopsAfter(ClosedFormBiaxial):
+    """Stops the whole calibration (as Ctrl-C would) at its ``limit``-th call."""
+
+    limit: int = 10 ** 9
+
+    def __call__(self, values):
+        if self.calls >= self.limit:
+            raise Interrupted
+        return super().__call__(values)
+
+
+def test_interrupted_calibration_resumes_without_recomputing(tmp_path):
+    steps = LoadSteps(curves_of(ClosedFormBiaxial()(TRUTH)), 10, ("q", "eps_v"))
+    method = Method(type="seed000")
+    full = StopsAfter()
+    reference = calibrate_curves(steps, full, START, method, cache=PointCache(tmp_path / "a"), progress=False)
+    total = full.calls
+    assert total == reference.simulations > 14
+
+    first = StopsAfter(limit=total // 2)
+    with pytest.raises(Interrupted):
+        calibrate_curves(steps, first, START, method, cache=PointCache(tmp_path / "b"), progress=False)
+    assert first.calls == total // 2 and len(PointCache(tmp_path / "b")) == total // 2
+
+    second = StopsAfter()
+    cache = PointCache(tmp_path / "b")
+    resumed = calibrate_curves(steps, second, START, method, cache=cache, progress=False)
+    assert second.calls == total - total // 2        # only the points not yet cached
+    assert cache.hits == total // 2
+    np.testing.assert_array_equal(resumed.values, reference.values)
+
+
+@dataclass
+class Flaky(ClosedFormBiaxial):
+    """Fails the first time it meets a point with mu < ``fail_below``, or always."""
+
+    fail_below: float = 0.0
+    always: bool = False
+    failed: set = None
+
+    def __call__(self, values):
+        self.failed = set() if self.failed is None else self.failed
+        if values["mu"] < self.fail_below:
+            if self.always or values["mu"] not in self.failed:
+                self.failed.add(values["mu"])
+                raise RuntimeError(f"packing collapsed at mu = {values['mu']}")
+        return super().__call__(values)
+
+
+def test_a_failed_point_is_retried_once_then_reported(tmp_path):
+    points = [{"kn": 5e7, "ks_kn": 0.5, "mu": m} for m in (0.2, 0.4, 0.6)]
+    messages = []
+    once = Flaky(fail_below=0.3)
+    results = run_batch(SerialExecutor(), once, points, progress=False, log=messages.append)
+    assert once.calls == 3 and all(r is not None for r in results)
+    assert "retrying once" in messages[0]
+
+    cache = PointCache(tmp_path)
+    with pytest.raises(BatchError, match=r"1 design point\(s\) failed twice; first: point 0 .*packing collapsed"):
+        run_batch(SerialExecutor(), Flaky(fail_below=0.3, always=True), points, cache, "s", progress=False)
+    assert len(cache) == 2                           # the others were kept
+
+
+# -- executors --------------------------------------------------------------------
+BATCH = [{"kn": kn, "ks_kn": a, "mu": mu} for kn, a, mu in
+         [(4e7, 0.5, 0.4), (5e7, 0.6, 0.5), (6e7, 0.4, 0.45), (5.5e7, 0.55, 0.6)]]
+
+
+def _batch(kind):
+    with make_executor(kind, workers=2) as ex:
+        return run_batch(ex, ClosedFormBiaxial(noise=0.01), BATCH, progress=False)
+
+
+def test_local_pool_and_dask_cluster_give_the_same_batch():
+    pytest.importorskip("distributed")
+    serial, local, dask = _batch("serial"), _batch("local"), _batch("dask")
+    assert local == serial and dask == serial
+    assert serial[0]["curves"][0]["q"] != serial[1]["curves"][0]["q"]
+
+
+def test_an_unknown_executor_is_refused():
+    with pytest.raises(ValueError, match="unknown executor 'mpi'"):
+        make_executor("mpi")
+
+
+# -- tidem calibrate and the material file ----------------------------------------
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory):
+    """tidem calibrate on a case whose curves the closed-form simulator made."""
+    from tidem.calibrate.calibration import resolve_calibrate_case
+
+    folder = tmp_path_factory.mktemp("calibrate")
+    write_curves(folder / "curves.csv", curves_of(ClosedFormBiaxial()(TRUTH)))
+    case = yaml.safe_load(resolve_calibrate_case("calibrate_biaxial_2d").read_text())
+    case.update(simulator="closed_form", executor={"type": "serial"})
+    case["data"]["file"] = "curves.csv"
+    (folder / "case.yaml").write_text(yaml.safe_dump(case))
+    code = cli.main(["calibrate", str(folder / "case.yaml"), "--out", str(folder / "out"), "--no-progress"])
+    return code, folder
+
+
+def test_cli_writes_material_and_report(calibrated):
+    code, folder = calibrated
+    assert code == 0
+    out = folder / "out"
+    report = (out / "report.md").read_text()
+    assert "| kn |" in report and "RMS / peak" in report and (out / "fit.png").is_file()
+    doc = load_material(out / "material.yaml")
+    assert doc["material"]["kn"] == pytest.approx(5e7, rel=0.01)
+    assert doc["material"]["ks"] == pytest.approx(2.5e7, rel=0.01)
+    assert doc["material"]["friction"] == pytest.approx(0.5, rel=0.01)
+    assert doc["parameters"]["mu"]["std"] > 0 and doc["tidem_version"]
+    assert doc["data"]["pressures"] == [100e3, 200e3] and len(doc["data"]["sha256"]) == 64
+    assert all(r["rms_q_over_peak"] < 0.03 for r in doc["calibrations"][0]["rms"])
+
+
+def test_a_case_loads_the_material_file(calibrated, tmp_path):
+    _, folder = calibrated
+    data = {"materials": [{"material_file": str(folder / "out" / "material.yaml"), "name": "fill"}]}
+    resolved, used = resolve_material_files(data)
+    m = resolved["materials"][0]
+    assert m["name"] == "fill" and m["kn"] == pytest.approx(5e7, rel=0.01) and used == [
+        str((folder / "out" / "material.yaml").resolve())]
+    assert material_at(load_material(used[0]), 300e3) == load_material(used[0])["material"]
+
+
+def test_pressure_laws_of_a_material_file(tmp_path):
+    # seed 000 eq. 14: kn = 51.7 (sigma3 / Pa)^0.433 MN/m (DESIGN.md's regression of Table 5)
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump({"material": {"name": "rockfill", "density": 2800.0, "kn": 1e8},
+                                    "pressure_laws": {"kn": {"coefficient": 51.7e6, "exponent": 0.433,
+                                                             "pa": 100e3}}}))
+    m = material_at(load_material(path), 400e3)
+    assert m["kn"] == pytest.approx(51.7e6 * 4 ** 0.433, rel=1e-12)
+
+
+def test_a_bad_material_file_is_one_line(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("material: {name: x, density: -1}\n")
+    with pytest.raises(MaterialFileError, match=r"m.yaml: .* at material.density"):
+        load_material(path)
+    with pytest.raises(MaterialFileError, match="materials\\[0\\].material_file: material file .*cannot read"):
+        resolve_material_files({"materials": [{"material_file": str(tmp_path / "none.yaml")}]})
