@@ -130,3 +130,18 @@ def test_recovery_with_scatter_stays_within_5_percent():
         assert value == pytest.approx(TRUTH[name], rel=0.05), name
         assert 0 < std < 0.1 * value
     assert max(r["rms_q_over_peak"] for r in cal.per_curve) < 0.03
+
+
+def test_table_5_regression_within_2_percent_of_the_paper():
+    # seed 000 eq. 14-16 fitted by log-space least squares to Table 5 (Pa = 100 kPa);
+    # the paper prints kn 51.1 (sigma3/Pa)^0.437, ks 50.5^0.423, f 0.763^0.120 (MN/m)
+    from tidem.calibrate import fits
+
+    p = np.array(seed000.PRESSURES_KPA) * 1e3
+    table = {name: [seed000.IDENTIFIED[s][i] for s in seed000.PRESSURES_KPA]
+             for i, name in enumerate(("kn", "ks", "f"))}
+    result = fits.fit_pressure_dependence(p, table, pa=fits.PA_SEED000)
+    paper = {"kn": (51.1e6, 0.437), "ks": (50.5e6, 0.423), "f": (0.763, 0.120)}
+    for name, (coefficient, exponent) in paper.items():
+        assert result[name]["coefficient"] == pytest.approx(coefficient, rel=0.02), name
+        assert result[name]["exponent"] == pytest.approx(exponent, rel=0.02), name

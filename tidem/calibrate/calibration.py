@@ -289,15 +289,16 @@ def resolve_calibrate_case(name_or_path) -> Path:
 
 
 def prepare_lab_case(lab: dict, curves, max_strain_margin: float = 1.02) -> dict:
-    """The lab case the simulator runs: the measured pressures, strained at least
-    to the largest measured strain (times ``max_strain_margin``); no outputs."""
+    """The lab case the simulator runs: the measured pressures, strained to the
+    largest measured strain (times ``max_strain_margin``: no further, the rest would
+    be simulated for nothing); no outputs."""
     from ..io import load_case
 
     data = copy.deepcopy(lab)
     data.pop("smoke", None)
     data["test"]["sigma3"] = [c.sigma3 for c in curves]
     need = max_strain_margin * max(float(np.max(c.eps1)) for c in curves)
-    data["test"]["max_strain"] = max(float(data["test"].get("max_strain") or 0.0), need)
+    data["test"]["max_strain"] = need
     data.setdefault("output", {}).update(snapshots=False, plots=False)
     return load_case(data)
 
