@@ -227,6 +227,11 @@ def main(argv=None) -> int:
 
         if isinstance(exc, BackendError):
             return _error(str(exc), EXIT_INPUT)
+        executors = sys.modules.get("tidem.calibrate.executors")   # tidem calibrate's batches
+        if executors is not None and isinstance(exc, executors.ExecutorUnavailable):
+            return _error(str(exc), EXIT_INPUT)
+        if executors is not None and isinstance(exc, executors.BatchError):
+            return _error(str(exc), EXIT_SIMULATION)
         core = sys.modules.get("tidem.core")   # not loaded: no simulation ran
         if core is not None and isinstance(exc, core.SimulationError):
             path = getattr(exc, "checkpoint", None)

@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from tidem import cli
+from tidem.io.schema import load_yaml
 from tidem.calibrate.cache import PointCache
 from tidem.calibrate.calibration import Method, Parameter, calibrate_curves
 from tidem.calibrate.data import Curve, DataError, read_curves, write_curves
@@ -159,7 +160,7 @@ def calibrated(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("calibrate")
     write_curves(folder / "curves.csv", curves_of(ClosedFormBiaxial()(TRUTH)))
-    case = yaml.safe_load(resolve_calibrate_case("calibrate_biaxial_2d").read_text())
+    case = load_yaml(resolve_calibrate_case("calibrate_biaxial_2d").read_text())
     case.update(simulator="closed_form", executor={"type": "serial"})
     case["data"]["file"] = "curves.csv"
     (folder / "case.yaml").write_text(yaml.safe_dump(case))
@@ -209,3 +210,39 @@ def test_a_bad_material_file_is_one_line(tmp_path):
         load_material(path)
     with pytest.raises(MaterialFileError, match="materials\\[0\\].material_file: material file .*cannot read"):
         resolve_material_files({"materials": [{"material_file": str(tmp_path / "none.yaml")}]})
+
+
+def test_cli_bad_data_and_missing_case_are_one_line(calibrated, capsys):
+    _, folder = calibrated
+    (folder / "bad.csv").write_text("# units: stress=kPa strain=percent\nsigma3,eps1\n100,0\n")
+    case = yaml.safe_load((folder / "case.yaml").read_text())
+    case["data"]["file"] = "bad.csv"
+    (folder / "bad.yaml").write_text(yaml.safe_dump(case))
+    assert cli.main(["calibrate", str(folder / "bad.yaml"), "--out", str(folder / "o2")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tidem: error: data file") and "missing column 'q'" in err and "\n" not in err
+    assert cli.main(["calibrate", "no_such_case", "--out", str(folder / "o3")]) == 2
+    assert "no calibrate case file 'no_such_case'" in capsys.readouterr().err
+    assert cli.main(["calibrate", str(folder / "case.yaml"), "--out", str(folder / "o4"),
+                     "--set", "parameters.mu.initial=3"]) == 2
+    assert "parameters.mu.initial: 3 is outside [lower, upper]" in capsys.readouterr().err
+
+
+def test_per_pressure_calibration_fits_power_laws(tmp_path):
+    # per_pressure (seed 000's way): one calibration per confining pressure, then
+    # k = coefficient (sigma3 / Pa)^exponent (eq. 14-16); the closed-form model's
+    # parameters do not depend on sigma3, so every exponent is ~0 and the laws give them back
+    from tidem.calibrate.calibration import resolve_calibrate_case, run_calibration
+    from tidem.io.calibrate_schema import load_calibrate_case
+
+    write_curves(tmp_path / "curves.csv", curves_of(ClosedFormBiaxial()(TRUTH)))
+    data = load_yaml(resolve_calibrate_case("calibrate_biaxial_2d").read_text())
+    data.update(simulator="closed_form", executor={"type": "serial"})
+    data["data"]["file"] = str(tmp_path / "curves.csv")
+    data["method"] = {"type": "seed000", "pressure_dependence": "per_pressure"}
+    summary = run_calibration(load_calibrate_case(data), tmp_path / "out", progress=False)
+    assert len(summary["calibrations"]) == 2
+    laws = summary["pressure_laws"]
+    assert abs(laws["mu"]["exponent"]) < 1e-3 and laws["mu"]["coefficient"] == pytest.approx(0.5, rel=1e-3)
+    doc = load_material(tmp_path / "out" / "material.yaml")
+    assert material_at(doc, 150e3)["kn"] == pytest.approx(5e7, rel=2e-3)

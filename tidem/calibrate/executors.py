@@ -29,10 +29,14 @@ from pathlib import Path
 from ..io import progress as _progress
 
 __all__ = ["Executor", "SerialExecutor", "LocalPool", "RayExecutor", "DaskExecutor", "make_executor",
-           "run_batch", "BatchError", "PointFailure", "EXECUTORS", "ADDRESS_VARIABLES"]
+           "run_batch", "BatchError", "PointFailure", "ExecutorUnavailable", "EXECUTORS", "ADDRESS_VARIABLES"]
 
 EXECUTORS = ("local", "ray", "dask", "serial")
 ADDRESS_VARIABLES = {"ray": "RAY_ADDRESS", "dask": "DASK_SCHEDULER_ADDRESS"}
+
+
+class ExecutorUnavailable(RuntimeError):
+    """The executor's library is not installed (one line, with the install command)."""
 
 
 class _Failed:
@@ -144,7 +148,7 @@ class DaskExecutor(Executor):
         try:
             from distributed import Client, LocalCluster
         except ImportError:
-            raise RuntimeError("the dask executor needs dask.distributed: pip install 'tidem[dask]'") from None
+            raise ExecutorUnavailable("the dask executor needs dask.distributed: pip install 'tidem[dask]'") from None
         address = address or os.environ.get(ADDRESS_VARIABLES["dask"])
         self.workers = int(workers or os.cpu_count() or 1)
         self._cluster = None
@@ -183,7 +187,7 @@ class RayExecutor(Executor):
         try:
             import ray
         except ImportError:
-            raise RuntimeError("the ray executor needs ray: pip install 'tidem[ray]'") from None
+            raise ExecutorUnavailable("the ray executor needs ray: pip install 'tidem[ray]'") from None
         self._ray = ray
         address = address or os.environ.get(ADDRESS_VARIABLES["ray"])
         self.workers = int(workers or os.cpu_count() or 1)
