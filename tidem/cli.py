@@ -185,6 +185,13 @@ def _cmd_cases(a) -> int:
 
     for name in builtin_cases():
         print(f"{name}: {_describe(load_case(name))}")
+    from .calibrate.calibration import builtin_calibrate_cases, resolve_calibrate_case
+    from .io.calibrate_schema import load_calibrate_case
+
+    for name in builtin_calibrate_cases():
+        c = load_calibrate_case(resolve_calibrate_case(name))
+        print(f"{name}: tidem calibrate: {', '.join(c['parameters'])} of {_describe_lab(c['lab'])} "
+              f"by the {c['method']['type']} method")
     return 0
 
 

@@ -246,3 +246,8 @@ def test_per_pressure_calibration_fits_power_laws(tmp_path):
     assert abs(laws["mu"]["exponent"]) < 1e-3 and laws["mu"]["coefficient"] == pytest.approx(0.5, rel=1e-3)
     doc = load_material(tmp_path / "out" / "material.yaml")
     assert material_at(doc, 150e3)["kn"] == pytest.approx(5e7, rel=2e-3)
+
+
+def test_a_local_ray_instance_gives_the_same_batch():
+    pytest.importorskip("ray")
+    assert _batch("ray") == _batch("serial")

@@ -3,6 +3,18 @@
 ``fits``: post-processing fits of lab curves (strength, dilatancy, moduli, the cyclic
 laws of seed 003 eq. 8 and 12-14, the pressure dependence of seed 000 eq. 14-16,
 oedometer indices). Pure numpy / scipy.
+
+The calibration itself (``tidem calibrate``, docs/calibration.md):
+
+* ``data``: the measured-curve CSV layout and its checks;
+* ``design``, ``surface``, ``objective``, ``optimise``: seed 000's designs (eq. 6-12),
+  quadratic response surfaces (eq. 3), the RMS objective (eq. 13), BFGS and
+  Levenberg-Marquardt, parameter standard errors;
+* ``simulator``: one design point, a lab case run at a parameter set;
+  ``synthetic``: a closed-form stand-in of the same layout;
+* ``executors``, ``cache``: local pool, Dask, Ray; results on disk by parameter hash;
+* ``calibration``: the two methods and the case driver; ``material``, ``report``:
+  the material file and the Markdown report; ``seed000``: the paper's Tables 1-5.
 """
 
 from .fits import (
