@@ -251,3 +251,19 @@ def test_per_pressure_calibration_fits_power_laws(tmp_path):
 def test_a_local_ray_instance_gives_the_same_batch():
     pytest.importorskip("ray")
     assert _batch("ray") == _batch("serial")
+
+
+def test_parameters_are_written_into_the_lab_case():
+    from tidem.calibrate.calibration import resolve_calibrate_case
+    from tidem.calibrate.simulator import apply_parameters
+    from tidem.io import CaseError
+    from tidem.io.calibrate_schema import load_calibrate_case
+
+    lab = load_calibrate_case(resolve_calibrate_case("calibrate_biaxial_2d"))["lab"]
+    m = apply_parameters(lab, {"kn": 4e7, "ks_kn": 0.25, "mu": 0.3})["materials"][0]
+    assert (m["kn"], m["ks"], m["friction"]) == (4e7, 1e7, 0.3)
+    m = apply_parameters(lab, {"kn": 8e7})["materials"][0]           # ks keeps the case's ratio (1)
+    assert m["ks"] == 8e7
+    assert apply_parameters(lab, {"specimen.porosity": 0.22})["specimen"]["porosity"] == 0.22
+    with pytest.raises(CaseError, match="materials\\[0\\].friction"):
+        apply_parameters(lab, {"mu": -0.1})
