@@ -55,6 +55,29 @@ def plot_tables(path):
     _save(figure, path)
 
 
+def closed_form_report(out: Path):
+    """tidem calibrate's report on the built-in case with closed-form curves and simulator;
+    its fit.png becomes closed_form_fit.png."""
+    import shutil
+    import tempfile
+
+    from tidem.calibrate.calibration import resolve_calibrate_case, run_calibration
+    from tidem.calibrate.data import write_curves
+    from tidem.io.calibrate_schema import load_calibrate_case
+    from tidem.io.schema import load_yaml
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        curves = [Curve(c["sigma3"], np.array(c["eps1"]), np.array(c["q"]), np.array(c["eps_v"]))
+                  for c in ClosedFormBiaxial()(TRUTH)["curves"]]
+        write_curves(tmp / "curves.csv", curves)
+        data = load_yaml(resolve_calibrate_case("calibrate_biaxial_2d").read_text())
+        data.update(simulator="closed_form", executor={"type": "serial"})
+        data["data"]["file"] = str(tmp / "curves.csv")
+        run_calibration(load_calibrate_case(data), tmp / "out", progress=False)
+        shutil.copyfile(tmp / "out" / "fit.png", out / "closed_form_fit.png")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/calibration")
@@ -62,6 +85,7 @@ def main():
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     plot_tables(out / "seed000_tables.png")
+    closed_form_report(out)
     rows = [run(noise, kind) for noise in NOISES for kind in ("seed000", "improved")]
     for r in rows:
         print(f"noise {100 * r['noise']:.1f} %  {r['method']:8s}  {r['simulations']:3d} simulations  "
