@@ -267,3 +267,13 @@ def test_parameters_are_written_into_the_lab_case():
     assert apply_parameters(lab, {"specimen.porosity": 0.22})["specimen"]["porosity"] == 0.22
     with pytest.raises(CaseError, match="materials\\[0\\].friction"):
         apply_parameters(lab, {"mu": -0.1})
+
+
+def test_a_missing_cluster_library_is_one_line(monkeypatch):
+    import sys
+
+    from tidem.calibrate.executors import ExecutorUnavailable
+
+    monkeypatch.setitem(sys.modules, "ray", None)       # import ray fails
+    with pytest.raises(ExecutorUnavailable, match=r"the ray executor needs ray: pip install 'tidem\[ray\]'"):
+        make_executor("ray")

@@ -139,16 +139,24 @@ class LocalPool(Executor):
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _cluster_library(kind: str, module: str, what: str):
+    """The cluster library of an executor, or a one-line ExecutorUnavailable."""
+    from importlib import import_module
+
+    try:
+        return import_module(module)
+    except ImportError:
+        raise ExecutorUnavailable(f"the {kind} executor needs {what}: pip install 'tidem[{kind}]'") from None
+
+
 class DaskExecutor(Executor):
     """A Dask cluster at ``address`` (or ``DASK_SCHEDULER_ADDRESS``), else a local one."""
 
     name = "dask"
 
     def __init__(self, workers: int | None = None, address: str | None = None):
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise ExecutorUnavailable("the dask executor needs dask.distributed: pip install 'tidem[dask]'") from None
+        distributed = _cluster_library("dask", "distributed", "dask.distributed")
+        Client, LocalCluster = distributed.Client, distributed.LocalCluster
         address = address or os.environ.get(ADDRESS_VARIABLES["dask"])
         self.workers = int(workers or os.cpu_count() or 1)
         self._cluster = None
@@ -184,11 +192,7 @@ class RayExecutor(Executor):
     name = "ray"
 
     def __init__(self, workers: int | None = None, address: str | None = None):
-        try:
-            import ray
-        except ImportError:
-            raise ExecutorUnavailable("the ray executor needs ray: pip install 'tidem[ray]'") from None
-        self._ray = ray
+        ray = self._ray = _cluster_library("ray", "ray", "ray")
         address = address or os.environ.get(ADDRESS_VARIABLES["ray"])
         self.workers = int(workers or os.cpu_count() or 1)
         self._started = not ray.is_initialized()
