@@ -167,6 +167,7 @@ class Fill:
     retaining: list = field(default_factory=list)
     profile: np.ndarray | None = None
     x_ref: np.ndarray | None = None
+    pool: list = field(default_factory=list)    # segment walls made for retaining, reused
 
     # -- geometry and state
     def active_fill(self) -> np.ndarray:
@@ -200,8 +201,18 @@ class Fill:
                 "gravity": np.array(w.gravity)}
 
     def restore(self, saved: dict):
+        """Back to a :meth:`save`; walls added since (retaining lines of a later
+        carving) are switched off."""
         w = self.world
-        w.load_state(saved["world"])
+        state = dict(saved["world"])
+        n_saved, n_now = len(state["wall_p"]), len(w.wall_specs)
+        if n_now > n_saved:   # walls the saved state did not know keep their place
+            state["wall_p"] = np.concatenate([state["wall_p"], w.W.p.to_numpy()[n_saved:n_now]])
+            state["wall_radius"] = np.concatenate([state["wall_radius"],
+                                                   w.W.radius.to_numpy()[n_saved:n_now]])
+        w.load_state(state)
+        for k in range(n_saved, n_now):
+            set_wall_active(w, k, False)
         for k, (p, v, on) in enumerate(saved["walls"]):
             w.move_wall(k, point=p)
             w.set_wall_velocity(k, v)
@@ -234,8 +245,7 @@ class Fill:
         if retain:
             for a, b in zip(prof[:-1], prof[1:]):
                 if abs(b[1] - a[1]) > 1e-9 * max(1.0, abs(b[0] - a[0])):
-                    self.retaining.append(w.add_segment(a, b, material=self.walls_material,
-                                                        name=f"retaining{len(self.retaining)}"))
+                    self.retaining.append(self._retaining_segment(a, b))
         self.profile = prof
         steps = self.spec.settle_steps if settle_steps is None else settle_steps
         if steps:
@@ -247,6 +257,23 @@ class Fill:
     @property
     def walls_material(self) -> str:
         return "wall"
+
+    def _retaining_segment(self, a, b) -> int:
+        """A segment wall from a to b: one of the pool not in use (re-placed, so a
+        new carving of a restored fill adds no walls), or a new one."""
+        w = self.world
+        free = [k for k in self.pool if k not in self.retaining]
+        if not free:
+            k = w.add_segment(a, b, material=self.walls_material, name=f"retaining{len(self.pool)}")
+            self.pool.append(k)
+            return k
+        k = free[0]
+        spec = w.wall_specs[k]
+        spec["point"], spec["e1"] = np.asarray(a, float), np.asarray(b, float) - np.asarray(a, float)
+        spec["velocity"] = np.zeros(2)
+        w._upload_wall(k)           # the wall's fields from its spec (no recompile)
+        set_wall_active(w, k, True)
+        return k
 
     def _wall_is_free(self, k: int) -> bool:
         """No active fill particle within a diameter of the wall."""
