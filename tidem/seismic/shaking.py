@@ -1,0 +1,256 @@
+"""Shaking a fill from its base (seed 004 §4): the row of fixed base particles
+("hard rock") is driven by the base velocity of a signal, monitors record the
+response.
+
+* :func:`shake` switches the base particles from fixed to velocity-driven and
+  runs the signal in chunks of ``chunk_steps``; over each chunk the base moves
+  at the chunk's mean velocity ``(u(t + h) - u(t)) / h``, so the base
+  displacement equals the signal's ``u(t)`` exactly at every chunk end (no
+  drift from integrating a sampled velocity).  Gravity stays on; local damping
+  is lowered to ``damping`` for the dynamic phase (0.7 would damp the waves).
+* Monitors: named points (crest, mid-slope, toe, base by default for a
+  slope or a dyke), each the mean of the fill particles within ``radius`` of
+  its point (base: of the base particles); their displacement, velocity and
+  acceleration (central difference of the velocity) histories, relative to
+  the base where it says so.  The maximum-acceleration profile: the fill in
+  horizontal layers, each layer's mean horizontal acceleration, its peak,
+  and the amplification over the base's peak.
+* :func:`pseudo_static_yield`: the slope's yield acceleration measured by
+  tilting gravity by k g horizontally, k stepped up until the criteria declare
+  the slope failed (the pseudo-static coefficient at failure), for the
+  Newmark estimate.
+
+Lateral boundaries: a dyke stands free on its base row, which extends beyond
+its toes (free field; the material beyond the toes is air).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.state import INACTIVE
+from ..stability import criteria as C
+from ..stability.slope import Fill, judge
+
+__all__ = ["Monitor", "default_monitors", "shake", "ShakeResult", "pseudo_static_yield"]
+
+
+@dataclass
+class Monitor:
+    """A named group of particles whose mean motion is recorded."""
+
+    name: str
+    point: np.ndarray
+    ids: np.ndarray
+
+
+def _nearest_group(x, ids, point, radius, at_least: int = 3) -> np.ndarray:
+    d = np.linalg.norm(x[ids] - point, axis=1)
+    near = ids[d <= radius]
+    if len(near) < at_least:
+        near = ids[np.argsort(d)[:at_least]]
+    return near
+
+
+def default_monitors(fill: Fill, radius: float | None = None, points: dict | None = None) -> list:
+    """Crest, mid-slope, toe (of the face descending towards +x) and base, or
+    the ``points`` given ({name: [x, y]}; a name starting with "base" groups
+    base particles)."""
+    w = fill.world
+    x = w.positions
+    ids = fill.active_fill()
+    r = w.radii[ids]
+    radius = radius or 3.0 * float(r.max())
+    if points is None:
+        top = float(np.max(x[ids, 1] + r))
+        prof = fill.profile
+        if prof is None:
+            raise ValueError("monitors: give points, or carve the fill first (its profile)")
+        # the face descending towards +x: the last inclined segment of the profile
+        seg = [(a, b) for a, b in zip(prof[:-1], prof[1:]) if b[1] < a[1] - 1e-9]
+        if not seg:
+            raise ValueError("monitors: the profile has no face descending towards +x")
+        a, b = seg[-1]
+        crest, toe = np.array(a, float), np.array(b, float)
+        inward = 1.5 * float(r.max())
+        points = {"crest": [crest[0] - 2 * radius, min(crest[1], top) - inward],
+                  "mid_slope": [0.5 * (crest[0] + toe[0]) - inward, 0.5 * (crest[1] + toe[1]) - inward],
+                  "toe": [toe[0] - 2 * radius, toe[1] + inward],
+                  "base": [0.5 * (crest[0] + toe[0]), toe[1]]}
+    out = []
+    for name, p in points.items():
+        p = np.asarray(p, float)
+        pool = fill.base_ids if name.startswith("base") and len(fill.base_ids) else ids
+        out.append(Monitor(name, p, _nearest_group(x, pool, p, radius)))
+    return out
+
+
+@dataclass
+class ShakeResult:
+    """Histories and peaks of a shaking run."""
+
+    signal: dict
+    t: np.ndarray
+    base_displacement: np.ndarray
+    monitors: dict                 # name -> {"t", "u", "v", "a", "u_rel"} (horizontal)
+    peaks: dict                    # name -> {"a_max", "u_rel_max", "u_permanent"}
+    profile: dict                  # "height", "a_max", "amplification"
+    displacement: np.ndarray       # per active fill particle, end - start
+    ids: np.ndarray
+    x_start: np.ndarray
+    steps: int
+    wall_seconds: float
+    base_check: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        return {"signal": self.signal, "steps": self.steps, "wall_seconds": self.wall_seconds,
+                "peaks": self.peaks, "base_check": self.base_check,
+                "profile": {k: np.asarray(v).tolist() for k, v in self.profile.items()},
+                "max_permanent_displacement": float(np.max(np.linalg.norm(self.displacement,
+                                                                          axis=1)))
+                if len(self.displacement) else 0.0}
+
+
+def _layer_means(v, y, edges):
+    k = np.clip(np.searchsorted(edges, y, side="right") - 1, 0, len(edges) - 2)
+    sums = np.bincount(k, weights=v, minlength=len(edges) - 1)
+    counts = np.bincount(k, minlength=len(edges) - 1)
+    return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = None,
+          damping: float = 0.05, monitors: list | None = None, layers: int = 8,
+          after_steps: int = 0, log=None) -> ShakeResult:
+    """Drive the base with ``signal`` along ``direction`` and record (module
+    docstring).  ``chunk_steps`` default: 1/100 of the signal's shortest
+    period (its frequency) or 1/2000 of a record, at least 1.  ``after_steps``:
+    steps run after the signal with the base at rest (the fill settling)."""
+    say = log or (lambda _m: None)
+    w = fill.world
+    if not len(fill.base_ids):
+        raise ValueError("shaking needs a base of particles (fill base: particles)")
+    e = np.asarray(direction, float)
+    e = e / np.linalg.norm(e)
+    dt = w.dt
+    f = getattr(signal, "frequency", None)
+    if chunk_steps is None:
+        span = (1.0 / f / 100.0) if f else signal.duration / 2000.0
+        chunk_steps = max(1, int(span / dt))
+    h = chunk_steps * dt
+    n_chunks = int(math.ceil(signal.duration / h - 1e-9))
+    monitors = monitors if monitors is not None else default_monitors(fill)
+    ids = fill.active_fill()
+    x0 = w.positions
+    x_start = x0[ids].copy()
+    y = x0[ids, 1]
+    edges = np.linspace(float(y.min()), float(y.max()) + 1e-9, layers + 1)
+    base_slots_ids = fill.base_ids
+    w.set_flags(base_slots_ids, fixed=False, velocity_controlled=True)
+    old_damping = w.local_damping
+    w.local_damping = damping
+    base_x0 = x0[base_slots_ids].copy()
+    t0 = w.time
+    times, vel, pos, layer_v = [], {m.name: [] for m in monitors}, {m.name: [] for m in monitors}, []
+    ub = []
+
+    def record(t_rel):
+        xx, vv = w.positions, w.velocities
+        times.append(t_rel)
+        ub.append(float(signal.displacement(t_rel)))
+        for m in monitors:
+            vel[m.name].append(float(np.mean(vv[m.ids] @ e)))
+            pos[m.name].append(float(np.mean(xx[m.ids] @ e)))
+        act = ids[(w.flags[ids] & INACTIVE) == 0]
+        layer_v.append(_layer_means(vv[ids] @ e, x_start[:, 1], edges) if len(act) else
+                       np.full(layers, np.nan))
+
+    wall0 = _time.perf_counter()
+    step0 = w.step_count
+    record(0.0)
+    try:
+        for k in range(n_chunks):
+            ta, tb = k * h, min((k + 1) * h, signal.duration)
+            steps = max(1, int(round((tb - ta) / dt)))
+            vb = (float(signal.displacement(tb)) - float(signal.displacement(ta))) / (steps * dt)
+            v = w.velocities
+            v[base_slots_ids] = vb * e
+            w.velocities = v
+            w.run(steps=steps)
+            record(tb)
+            if n_chunks >= 10 and k % max(1, n_chunks // 10) == 0:
+                say(f"shaking: {tb:.3g} / {signal.duration:.3g} s")
+        v = w.velocities
+        v[base_slots_ids] = 0.0
+        w.velocities = v
+        if after_steps:
+            w.run(steps=after_steps)
+    finally:
+        w.local_damping = old_damping
+        w.set_flags(base_slots_ids, velocity_controlled=False, fixed=True)
+    wall = _time.perf_counter() - wall0
+    t = np.asarray(times)
+    ub = np.asarray(ub)
+    base_moved = (w.positions[base_slots_ids] - base_x0) @ e
+    hist, peaks = {}, {}
+    for m in monitors:
+        vv, uu = np.asarray(vel[m.name]), np.asarray(pos[m.name]) - pos[m.name][0]
+        a = np.gradient(vv, t) if len(t) > 2 else np.zeros_like(vv)
+        rel = uu - ub
+        hist[m.name] = {"t": t, "u": uu, "v": vv, "a": a, "u_rel": rel}
+        peaks[m.name] = {"a_max": float(np.max(np.abs(a))), "u_max": float(np.max(np.abs(uu))),
+                         "u_rel_max": float(np.max(np.abs(rel))), "u_permanent": float(rel[-1])}
+    lv = np.asarray(layer_v)
+    la = np.gradient(lv, t, axis=0) if len(t) > 2 else np.zeros_like(lv)
+    a_layers = np.nanmax(np.abs(la), axis=0)
+    a_base = float(signal.pga)   # the imposed PGA (the base record is a staircase of chunk velocities)
+    prof = {"height": 0.5 * (edges[:-1] + edges[1:]), "a_max": a_layers,
+            "amplification": a_layers / a_base}
+    disp = w.positions[ids] - x_start
+    check = {"imposed_amplitude": float(getattr(signal, "displacement_amplitude", math.nan)),
+             "base_range_half": float(0.5 * (ub.max() - ub.min())),
+             "base_final": float(np.mean(base_moved))}
+    return ShakeResult(signal=signal.describe(), t=t, base_displacement=ub, monitors=hist,
+                       peaks=peaks, profile=prof, displacement=disp, ids=ids, x_start=x_start,
+                       steps=w.step_count - step0, wall_seconds=wall, base_check=check)
+
+
+def pseudo_static_yield(fill: Fill, th: C.Thresholds | None = None, step: float = 0.05,
+                        max_k: float = 0.6, trial_steps: int = 10_000, check_every: int = 500,
+                        downslope=(1.0, 0.0), log=None) -> dict:
+    """Yield acceleration k_y g: gravity tilted by k g towards ``downslope``, k
+    raised by ``step`` until the slope fails (module docstring).  The fill is
+    restored afterwards.  ``k_y``: the bracket's middle; None when it stands at
+    ``max_k``."""
+    th = th or C.Thresholds()
+    say = log or (lambda _m: None)
+    w = fill.world
+    saved = fill.save()
+    g0 = np.array(w.gravity, float)
+    gn = float(np.linalg.norm(g0))
+    e = np.asarray(downslope, float)
+    e = e / np.linalg.norm(e)
+    lo, hi, trials = 0.0, None, []
+    try:
+        for j in range(1, int(math.floor(max_k / step + 1e-9)) + 1):
+            k = j * step
+            w.gravity = g0 + k * gn * e
+            fill.x_ref = w.positions.copy()
+            res = judge(fill, th, max_steps=trial_steps, check_every=check_every,
+                        min_steps=min(th.window_steps, trial_steps))
+            trials.append((k, res.verdict))
+            say(f"pseudo-static: k = {k:.3f}: {res.verdict}")
+            if res.verdict == "stable":
+                lo = k
+            else:
+                hi = k
+                break
+    finally:
+        fill.restore(saved)
+        w.gravity = g0
+    k_y = 0.5 * (lo + hi) if hi is not None else None
+    return {"k_y": k_y, "a_yield": None if k_y is None else k_y * gn, "bracket": [lo, hi],
+            "trials": trials}
