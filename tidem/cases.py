@@ -902,6 +902,20 @@ def _run_lab_case(case, out_dir, steps, resume, arch, log) -> dict:
     return run_lab_case(case, out_dir, arch=arch, log=log or _stderr_log)
 
 
+def _run_stability_case(case, out_dir, steps, resume, arch, log) -> dict:
+    """A slope (``slope:``) or dyke (``shaking:``) case: tidem.stability / tidem.seismic."""
+    if steps is not None:
+        raise CaseError("--steps", "a slope or dyke case runs until its verdict; shorten it with "
+                                   "--set judge.max_steps=N")
+    if resume:
+        raise CaseError("--resume", "slope and dyke cases do not write checkpoints; run again")
+    if "shaking" in case:
+        from .seismic.cases import run_dyke_case as runner
+    else:
+        from .stability.cases import run_slope_case as runner
+    return runner(case, out_dir, arch=arch, log=log or _stderr_log)
+
+
 def run_case(case_or_path, out_dir, steps: int | None = None, resume: bool = False,
              smoke: bool = False, overrides=(), arch: str | None = None, log=None) -> dict:
     """Run a case (a file, a built-in name or a dict from :func:`load_case`) and
@@ -922,6 +936,8 @@ def run_case(case_or_path, out_dir, steps: int | None = None, resume: bool = Fal
         case = load_case(case_or_path, overrides, smoke)
     if tio.is_lab_case(case):
         return _run_lab_case(case, out_dir, steps, resume, arch, log)
+    if "slope" in case or "shaking" in case:
+        return _run_stability_case(case, out_dir, steps, resume, arch, log)
     from .core import SimulationError
     if steps is not None:
         if int(steps) < 1:

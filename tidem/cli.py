@@ -76,9 +76,27 @@ def _describe_lab(case: dict) -> str:
             f"{sp['psd']['type']} PSD, {dense}, {load})")
 
 
+def _describe_stability(case: dict) -> str:
+    f = case["fill"]
+    material = (f"material file {case['material_file']}" if case["material_file"]
+                else f"friction {case['material']['friction']:g}")
+    if "shaking" in case:
+        d, sh = case["dyke"], case["shaking"]
+        freqs = ", ".join(f"{v:g}" for v in sh["frequencies"])
+        what = (f"{d['length']:g} m x {d['height']:g} m dyke at {d['angle']:g} deg, "
+                f"{sh['signal']['type']} base signal at {freqs} Hz")
+    else:
+        s = case["slope"]
+        what = ("a polyline slope" if s["profile"] is not None
+                else f"{s['height']:g} m slope at {s['angle']:g} deg")
+    return f"{case['name']} (2D {what}, fill {f['width']:g} m x {f['height']:g} m, {material})"
+
+
 def _describe(case: dict) -> str:
     if "test" in case:
         return _describe_lab(case)
+    if "slope" in case or "shaking" in case:
+        return _describe_stability(case)
     g = case["particles"]["generator"]
     size = f"{g['count']} particles" if g.get("count") else (
         f"porosity {g['porosity']}" if g.get("porosity") else g["type"])
@@ -102,6 +120,9 @@ def _cmd_run(a) -> int:
                  overrides=a.overrides, arch=a.arch)
     if "test" in s:
         print(_lab_done(s, a.out))
+        return 0
+    if s.get("kind") in ("slope", "dyke"):
+        print(_stability_done(s, a.out))
         return 0
     extra = []
     if s["base_force_to_weight"] is not None:
@@ -135,6 +156,27 @@ def _lab_done(s: dict, out) -> str:
         runs += f"; envelope c = {env['c'] / 1e3:.3g} kPa, phi = {env['phi_deg']:.3g} deg"
     return (f"done: {s['case']}: {s['test']} test, {s['n_particles']} particles, {s['steps']} steps "
             f"in {s['wall_seconds']:.1f} s; {runs}; outputs in {out}")
+
+
+def _stability_done(s: dict, out) -> str:
+    crit = s.get("criteria") or {}
+    parts = [f"{k} {crit[k]:.3g}" for k in ("number_ratio", "mass_ratio", "shallow_ratio",
+                                              "unbalance_ratio", "momentum_ratio", "energy_ratio")
+             if crit.get(k) is not None]
+    if s.get("momentum_variation") is not None:
+        parts.append(f"momentum variation {s['momentum_variation']:.3g}")
+    text = (f"done: {s['case']}: verdict {s['verdict'].upper()} after {s['steps']} steps "
+            f"({s['n_particles']} particles; " + ", ".join(parts) + ")")
+    fos = s.get("strength_reduction") or {}
+    if fos.get("fos") is not None:
+        text += f"; FoS {fos['fos']:.3g} in [{fos['bracket'][0]:.3g}, {fos['bracket'][1]:.3g}]"
+    for run in s.get("runs", []):
+        crest = run["peaks"].get("crest", {})
+        text += (f"; {run['frequency']:g} Hz: crest a_max {crest.get('a_max', float('nan')):.3g} "
+                 f"m/s2, permanent {crest.get('u_permanent', float('nan')):.3g} m, Newmark "
+                 f"{run['newmark_permanent']:.3g} m" if run.get("newmark_permanent") is not None
+                 else f"; {run['frequency']:g} Hz: crest a_max {crest.get('a_max', float('nan')):.3g} m/s2")
+    return text + f" in {s['wall_seconds']:.1f} s; outputs in {out}"
 
 
 def _cmd_info(a) -> int:

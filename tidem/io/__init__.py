@@ -5,12 +5,13 @@ needs the compute backend, so case checking and post-processing stay fast.
 """
 
 from .atomic import atomic_open, atomic_write_bytes, atomic_write_text
-from .case_schema import CASE_SCHEMA, damping_ratio_from_restitution, load_case
+from .case_schema import CASE_SCHEMA, damping_ratio_from_restitution, load_case, material_kwargs
 from .checkpoint import (
     checkpoint_path, latest_checkpoint, list_checkpoints, load_checkpoint,
     prune_checkpoints, save_checkpoint, write_checkpoint,
 )
 from .history import HistoryWriter, read_history
+from .jsonable import jsonable
 from .lab_schema import LAB_CASE_SCHEMA, is_lab_case
 from .plots import (
     plot_hysteresis, plot_mohr_circles, plot_oedometer, plot_plastic_strain, plot_stress_ratio,
@@ -29,7 +30,7 @@ __all__ = [
     "CASE_SCHEMA", "LAB_CASE_SCHEMA", "is_lab_case", "load_case", "damping_ratio_from_restitution",
     "save_checkpoint", "load_checkpoint", "write_checkpoint", "checkpoint_path",
     "list_checkpoints", "latest_checkpoint", "prune_checkpoints",
-    "HistoryWriter", "read_history",
+    "HistoryWriter", "read_history", "jsonable", "material_kwargs",
     "plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
     "plot_plastic_strain", "plot_mohr_circles",
     "progress", "NullProgress",

@@ -411,12 +411,47 @@ def load_case(path_or_dict, overrides: Iterable[str] = (), smoke: bool = False) 
             data = _apply_smoke(data)
         data = apply_overrides(data, overrides)
         lab = _is_lab_case(data)
-        case = validate(_lab_schema() if lab else CASE_SCHEMA, data)
+        stability = _stability_schema(data)
+        case = validate(_lab_schema() if lab else stability or CASE_SCHEMA, data)
     except CaseError as exc:
         raise exc.with_source(source) from None
-    if base_dir is not None and not lab:
+    if base_dir is not None and stability is not None:
+        _resolve_stability_paths(case, base_dir)
+    elif base_dir is not None and not lab:
         _resolve_relative_paths(case, base_dir)
     return case
+
+
+def _stability_schema(data):
+    # a slope case (``slope:``) or a shaken dyke (``shaking:``): tidem.io.stability_schema
+    from .stability_schema import DYKE_CASE_SCHEMA, SLOPE_CASE_SCHEMA, stability_kind
+
+    return {"slope": SLOPE_CASE_SCHEMA, "dyke": DYKE_CASE_SCHEMA}.get(stability_kind(data))
+
+
+def _resolve_stability_paths(case: dict, base_dir: Path) -> None:
+    """A material file or a signal record named relative to the case file."""
+    holders = [(case, "material_file")]
+    if "shaking" in case:
+        holders.append((case["shaking"]["signal"], "path"))
+    for holder, key in holders:
+        value = holder.get(key)
+        if value is not None and not os.path.isabs(value) and (base_dir / value).is_file():
+            holder[key] = str(base_dir / value)
+
+
+def material_kwargs(material: dict) -> dict:
+    """``World.add_material`` keywords of a resolved case material, plus ``name``.
+
+    Every engine key of the material section is passed on, so keys the engine's
+    materials gain (rolling resistance: ``rolling_friction``, ``rolling_stiffness``)
+    need only their declaration in :data:`MATERIAL`."""
+    # restitution is already resolved into damping_ratio; the law is chosen per World
+    props = {k: v for k, v in material.items() if k not in ("restitution", "contact") and v is not None}
+    if props.get("stiffness") == "modulus":
+        props.pop("kn", None)
+        props.pop("ks", None)
+    return props
 
 
 def _is_lab_case(data) -> bool:

@@ -92,18 +92,8 @@ def plan_runs(case: dict) -> list[Run]:
 
 # ---------------------------------------------------------------------- the sample
 def _material_kwargs(case: dict, name: str) -> dict:
-    """``World.add_material`` keywords of a resolved case material, plus ``name``.
-
-    Every engine key of the material section is passed on, so keys the engine's
-    materials gain (rolling resistance: ``rolling_friction``, ``rolling_stiffness``)
-    need only their declaration in :data:`tidem.io.case_schema.MATERIAL`."""
-    m = next(m for m in case["materials"] if m["name"] == name)
-    # restitution is already resolved into damping_ratio; the law is chosen per World
-    props = {k: v for k, v in m.items() if k not in ("restitution", "contact") and v is not None}
-    if props["stiffness"] == "modulus":
-        props.pop("kn", None)
-        props.pop("ks", None)
-    return props
+    """``World.add_material`` keywords of the case material ``name`` (tidem.io.material_kwargs)."""
+    return tio.material_kwargs(next(m for m in case["materials"] if m["name"] == name))
 
 
 def _porosity(case: dict, psd) -> float:
@@ -481,7 +471,7 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
                    "wall_seconds": round(timings["total_s"], 3),
                    "timings": {k: round(v, 3) for k, v in timings.items()},
                    "arch": w.arch, "tidem_version": __version__}
-        summary = _jsonable(summary)
+        summary = tio.jsonable(summary)
         tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
         return summary
     finally:
@@ -502,20 +492,3 @@ def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: l
             "steps": {"consolidation": step1 - step0, "test": w.step_count - step1},
             "seconds": {"consolidation": round(t1 - t0, 3),
                         "test": round(_time.perf_counter() - t1, 3)}}
-
-
-def _jsonable(value):
-    """Plain JSON types: numpy values as numbers and lists, tuples as lists, NaN as null."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items() if not callable(v)}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.bool_,)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
