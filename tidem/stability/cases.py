@@ -94,10 +94,11 @@ def _frame(fill):
     return x, r, ids, x.min(axis=0) - pad, x.max(axis=0) + pad
 
 
-def write_pictures(out: Path, fill, evaluation: dict, x_ref, history: dict, title: str,
+def write_pictures(out: Path, fill, evaluation: dict | None, x_ref, history: dict, title: str,
                    prefix: str = "") -> list[str]:
-    """The fill with its unbalanced particles (red), the momentum-ratio history
-    and the displacement field since ``x_ref``; returns the file names."""
+    """The fill with its unbalanced particles (red; not without ``evaluation``),
+    the momentum-ratio history and the displacement field since ``x_ref``;
+    returns the file names."""
     w = fill.world
     made = []
     x, r, ids, lo, hi = _frame(fill)
@@ -106,11 +107,12 @@ def write_pictures(out: Path, fill, evaluation: dict, x_ref, history: dict, titl
     if evaluation:
         judged = set(evaluation["ids"][evaluation["local"]["unbalanced"]].tolist())
         unb = np.array([1.0 if i in judged else 0.0 for i in ids])
-    name = f"{prefix}fill_unbalanced.png"
-    tio.snapshot_2d(out / name, x, r, unb, lo, hi, cmap="coolwarm", vmin=0.0, vmax=1.0,
-                    label="unbalanced (eq. 2)", walls=walls,
-                    title=f"{title}: {int(unb.sum())} unbalanced")
-    made.append(name)
+    if evaluation is not None:
+        name = f"{prefix}fill_unbalanced.png"
+        tio.snapshot_2d(out / name, x, r, unb, lo, hi, cmap="coolwarm", vmin=0.0, vmax=1.0,
+                        label="unbalanced (eq. 2)", walls=walls,
+                        title=f"{title}: {int(unb.sum())} unbalanced")
+        made.append(name)
     disp = np.linalg.norm(w.positions[ids] - x_ref[ids], axis=1)
     name = f"{prefix}displacement.png"
     tio.snapshot_2d(out / name, x, r, disp, lo, hi, cmap="plasma", label="displacement [m]",
