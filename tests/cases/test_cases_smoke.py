@@ -17,7 +17,8 @@ from tidem.generate import write_xyzr
 from tidem.io import latest_checkpoint, load_checkpoint, read_history, snapshot_frame
 
 # the settle cases; the lab cases (a test: section) run in test_lab_cases.py
-CASES = [name for name in builtin_cases() if "test" not in load_case(name)]
+CASES = [name for name in builtin_cases()
+         if not {"test", "slope", "shaking"} & set(load_case(name))]   # general cases only
 
 
 def run(argv, capsys):

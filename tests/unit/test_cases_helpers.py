@@ -26,7 +26,8 @@ def test_a_path_wins_over_a_built_in_name(tmp_path, monkeypatch):
 
 
 # the settle cases (lab cases, with a test: section, are checked in tests/cases/test_lab_cases.py)
-SETTLE_CASES = [name for name in builtin_cases() if "test" not in load_case(name)]
+SETTLE_CASES = [name for name in builtin_cases()
+                if not {"test", "slope", "shaking"} & set(load_case(name))]
 
 
 @pytest.mark.parametrize("name", SETTLE_CASES)
