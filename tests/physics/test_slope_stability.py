@@ -55,12 +55,14 @@ def test_slope_stands_well_below_phi_and_fails_well_above(fill):
     assert steep.displaced_ratio > TH.failed_mass_ratio
 
 
+@pytest.mark.slow
 def test_strength_reduction_brackets_a_transition(fill):
-    # tiny version: coarse steps, no bisection; the bracket's ends are a stable and a
-    # not-stable trial of the same slope
+    # coarse steps, no bisection; the bracket's ends are a stable and a not-stable
+    # trial of the same slope (a 20 deg slope of a 0.8 m x 0.4 m fill of this
+    # material fails at F = 2.65-2.7: docs/slope.md)
     res = _slope(fill, 20.0)
     assert res.verdict == "stable"
-    fos = strength_reduction(fill, TH, step=0.5, max_factor=4.0, refine=0, trial_steps=5000)
+    fos = strength_reduction(fill, TH, step=0.5, max_factor=6.0, refine=0, trial_steps=10000)
     lo, hi = fos["bracket"]
     print(f"[verify] strength reduction at 20 deg: FoS {fos['fos']} in [{lo}, {hi}], "
           f"trials {fos['trials']}; tan(28)/tan(20) = {infinite_slope_fos(28, 20):.2f}")

@@ -7,7 +7,7 @@ the dyke, removes the retaining lines and judges it (``static_history.csv``,
 ``static_*.png``, as the slope case), measures its yield acceleration
 (pseudo-static, unless given), then, from the same settled dyke, runs one
 shaking per frequency (a record: one run) and writes per run
-``<f>Hz/monitors.csv`` (time, base displacement, each monitor's horizontal
+``<f>Hz/monitors.csv`` (time, the imposed base displacement signal_u, each monitor's horizontal
 displacement, velocity, acceleration), ``<f>Hz/displacement.png`` (the
 permanent displacement field: the failure mechanism) and, over all runs,
 ``max_acceleration.png`` and ``max_displacement.png`` against frequency (seed
@@ -53,7 +53,7 @@ def _label(f) -> str:
 
 
 def _monitor_csv(path: Path, res):
-    cols = ["t", "base_u"]
+    cols = ["t", "signal_u"]   # the imposed base displacement
     for name in res.monitors:
         cols += [f"{name}_u", f"{name}_u_rel", f"{name}_v", f"{name}_a"]
     data = [res.t, res.base_displacement]

@@ -1,0 +1,91 @@
+"""Make the figures of docs/slope.md and docs/seismic.md: run the slope and dyke
+cases at their smoke size and copy the pictures into docs/img/stability/.
+
+    python scripts/make_stability_docs.py            # both pages
+    python scripts/make_stability_docs.py slope      # one
+    python scripts/make_stability_docs.py --from DIR # copy from a finished run (e.g. scripts/dyke_full.py's)
+
+The slope page shows three smoke slopes (15 and 62 deg of the case's material, 66
+deg of a weak one); the seismic page the dyke's three frequencies.  The numbers
+of each run (verdict, criteria, peaks) are written to docs/img/stability/results.json;
+the pages quote them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+from tidem.cases import run_case
+
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "img" / "stability"
+
+SLOPES = {
+    "slope_15deg": ["slope.angle=15"],
+    "slope_62deg": [],
+    "slope_66deg_weak": ["slope.angle=66", "contact=linear", "material.contact=linear",
+                         "material.rolling_friction=0.0", "material.friction=0.3"],
+}
+SLOPE_PICTURES = ("fill_unbalanced.png", "momentum_ratio.png", "displacement.png")
+DYKE_PICTURES = ("max_acceleration.png", "max_displacement.png", "acceleration_profile.png",
+                 "static_fill_unbalanced.png")
+
+
+def _keep(summary: dict) -> dict:
+    keys = ("verdict", "checks", "steps", "criteria", "momentum_variation", "displaced_ratio",
+            "n_particles", "wall_seconds", "strength_reduction", "yield_acceleration")
+    out = {k: summary.get(k) for k in keys}
+    if "runs" in summary:
+        out["runs"] = [{k: r[k] for k in ("frequency", "peaks", "base_check", "newmark_permanent",
+                                          "steps", "wall_seconds", "amplification_crest")}
+                       for r in summary["runs"]]
+    return out
+
+
+def slope(tmp: Path, results: dict):
+    for name, sets in SLOPES.items():
+        out = tmp / name
+        s = run_case("slope_2d", out, smoke=True, overrides=sets)
+        results[name] = _keep(s)
+        for p in SLOPE_PICTURES:
+            if (out / p).is_file():
+                shutil.copy(out / p, DOCS / f"{name}_{p}")
+
+
+def dyke(tmp: Path, results: dict, source: Path | None = None):
+    out = source or tmp / "dyke"
+    if source is None:
+        run_case("dyke_shaking_2d", out, smoke=True)
+    s = json.loads((out / "summary.json").read_text())
+    results["dyke"] = _keep(s)
+    for p in DYKE_PICTURES:
+        if (out / p).is_file():
+            shutil.copy(out / p, DOCS / f"dyke_{p}")
+    for r in s["runs"]:
+        src = out / r["label"] / "displacement.png"
+        if src.is_file():
+            shutil.copy(src, DOCS / f"dyke_{r['label']}_displacement.png")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("pages", nargs="*", default=["slope", "dyke"], choices=("slope", "dyke"))
+    ap.add_argument("--from", dest="source", type=Path, help="a finished dyke run to copy from")
+    a = ap.parse_args()
+    DOCS.mkdir(parents=True, exist_ok=True)
+    path = DOCS / "results.json"
+    results = json.loads(path.read_text()) if path.is_file() else {}
+    with tempfile.TemporaryDirectory() as tmp:
+        if "slope" in a.pages:
+            slope(Path(tmp), results)
+        if "dyke" in a.pages:
+            dyke(Path(tmp), results, a.source)
+    path.write_text(json.dumps(results, indent=2) + "\n")
+    print(json.dumps(results, indent=2)[:4000])
+
+
+if __name__ == "__main__":
+    main()
