@@ -140,8 +140,10 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     if chunk_steps is None:
         span = (1.0 / f / 100.0) if f else signal.duration / 2000.0
         chunk_steps = max(1, int(span / dt))
-    h = chunk_steps * dt
-    n_chunks = int(math.ceil(signal.duration / h - 1e-9))
+    # chunks end on whole steps: chunk k runs steps [k c, (k + 1) c) of the
+    # ``total`` steps the signal lasts, and its times are those of the steps
+    total = max(1, int(round(signal.duration / dt)))
+    n_chunks = int(math.ceil(total / chunk_steps))
     monitors = monitors if monitors is not None else default_monitors(fill)
     ids = fill.active_fill()
     x0 = w.positions
@@ -153,7 +155,6 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     old_damping = w.local_damping
     w.local_damping = damping
     base_x0 = x0[base_slots_ids].copy()
-    t0 = w.time
     times, vel, pos, layer_v = [], {m.name: [] for m in monitors}, {m.name: [] for m in monitors}, []
     ub = []
 
@@ -173,8 +174,8 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     record(0.0)
     try:
         for k in range(n_chunks):
-            ta, tb = k * h, min((k + 1) * h, signal.duration)
-            steps = max(1, int(round((tb - ta) / dt)))
+            first, last = k * chunk_steps, min((k + 1) * chunk_steps, total)
+            steps, ta, tb = last - first, first * dt, last * dt
             vb = (float(signal.displacement(tb)) - float(signal.displacement(ta))) / (steps * dt)
             v = w.velocities
             v[base_slots_ids] = vb * e
