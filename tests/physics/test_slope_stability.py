@@ -9,6 +9,8 @@ slides for beta > phi (FoS = tan(phi) / tan(beta)): at 15 deg (FoS about 2) the
 slope stands, at 60 deg (FoS about 0.3) it fails.  One fill is built and saved;
 every slope is carved from it (one compilation).
 
+The strength-reduction test is slow (a larger fill, several trials).
+
 Run with ``-s`` for the measured values ([verify] lines).
 """
 
@@ -56,18 +58,30 @@ def test_slope_stands_well_below_phi_and_fails_well_above(fill):
 
 
 @pytest.mark.slow
-def test_strength_reduction_brackets_a_transition(fill):
-    # coarse steps, no bisection; the bracket's ends are a stable and a not-stable
-    # trial of the same slope (a 20 deg slope of a 0.8 m x 0.4 m fill of this
-    # material fails at F = 2.65-2.7: docs/slope.md)
-    res = _slope(fill, 20.0)
-    assert res.verdict == "stable"
-    fos = strength_reduction(fill, TH, step=0.5, max_factor=6.0, refine=0, trial_steps=10000)
-    lo, hi = fos["bracket"]
-    print(f"[verify] strength reduction at 20 deg: FoS {fos['fos']} in [{lo}, {hi}], "
-          f"trials {fos['trials']}; tan(28)/tan(20) = {infinite_slope_fos(28, 20):.2f}")
-    assert hi is not None and hi - lo == pytest.approx(0.5)
-    assert lo >= 1.0 and fos["fos"] > 1.0
-    assert dict(fos["trials"])[hi] != "stable"
-    # the friction is restored afterwards
-    assert fill.world.materials[fill.world.material_id("rock")]["friction"] == 0.5
+def test_strength_reduction_brackets_a_transition(arch):
+    # a 0.35 m, 20 deg slope carved from a 0.8 m x 0.4 m fill of the same material;
+    # coarse steps, no bisection: the bracket's ends are a stable and a not-stable
+    # trial of the same slope.  Measured with step 0.2 and two bisections: FoS in
+    # [2.65, 2.7] (docs/slope.md), the contact-friction FoS; tan(28)/tan(20) = 1.46
+    # is the bulk one (the two differ: docs/slope.md)
+    spec = FillSpec(width=0.8, height=0.4, psd=psd_from_spec({"type": "uniform", "rmin": 0.010,
+                                                              "rmax": 0.015}),
+                    material={"name": "rock", "density": 2650.0, "kn": 1e6, "friction": 0.5,
+                              "damping_ratio": 0.3}, porosity=0.18, settle_steps=3000, arch=arch)
+    f = build_fill(spec)
+    try:
+        th = C.Thresholds(window_steps=3000)
+        f.carve(slope_profile(0.35, 20.0, crest_x=0.25), settle_steps=1000)
+        res = judge(f, th, max_steps=12000, check_every=500, release=f.release())
+        assert res.verdict == "stable"
+        fos = strength_reduction(f, th, step=0.5, max_factor=4.0, refine=0, trial_steps=8000)
+        lo, hi = fos["bracket"]
+        print(f"[verify] strength reduction at 20 deg: FoS {fos['fos']} in [{lo}, {hi}], "
+              f"trials {fos['trials']}; tan(28)/tan(20) = {infinite_slope_fos(28, 20):.2f}")
+        assert hi is not None and hi - lo == pytest.approx(0.5)
+        assert 2.0 <= lo and hi <= 3.5
+        assert dict(fos["trials"])[hi] != "stable"
+        # the friction is restored afterwards
+        assert f.world.materials[f.world.material_id("rock")]["friction"] == 0.5
+    finally:
+        f.world.destroy()
