@@ -154,7 +154,12 @@ _COMMON = {
 
 
 class _OptionalSection(Section):
-    """A section that resolves to None when absent."""
+    """A section that resolves to None when absent or null."""
+
+    def validate(self, value, path: str, ctx: Context, leading_keys=()):
+        if value is None:
+            return None
+        return super().validate(value, path, ctx, leading_keys)
 
     @property
     def default(self):

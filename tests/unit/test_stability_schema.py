@@ -1,0 +1,71 @@
+"""Slope and dyke case formats, and the material file written by tidem calibrate."""
+
+import pytest
+
+from tidem.cases import load_case
+from tidem.io import CaseError, material_kwargs
+from tidem.io.material_file import read_material_file
+from tidem.io.stability_schema import stability_kind
+
+SLOPE = {"name": "s", "material": {"density": 2650, "kn": 1e6, "friction": 0.5},
+         "fill": {"width": 1.0, "height": 0.5,
+                  "psd": {"type": "uniform", "rmin": 0.01, "rmax": 0.015}},
+         "slope": {"height": 0.4, "angle": 30}}
+
+
+def test_kind_and_defaults():
+    assert stability_kind(SLOPE) == "slope"
+    assert stability_kind({**SLOPE, "shaking": {}}) == "dyke"
+    assert stability_kind({"test": {}}) is None
+    case = load_case(SLOPE)
+    # seed 004 §3.2-3.3 thresholds by default
+    assert case["criteria"]["force_ratio"] == 0.015 and case["criteria"]["momentum_ratio"] == 0.0005
+    assert case["criteria"]["shallow_mass_ratio"] == 0.03
+    assert case["criteria"]["momentum_variation"] == 4e-4
+    assert case["criteria"]["window_steps"] == 50_000
+    assert case["material_file"] is None and case["material"]["name"] == "fill"
+    assert material_kwargs(case["material"])["friction"] == 0.5
+
+
+@pytest.mark.parametrize("change, where", [
+    ({"slope": {"height": 0.4}}, "slope.angle"),
+    ({"judge": {"release": "gradual"}}, "judge.release_speed"),
+    ({"material_file": "m.yaml"}, "material"),
+    ({"fill": {**SLOPE["fill"], "base": "sand"}}, "fill.base"),
+])
+def test_errors_name_the_key(change, where):
+    with pytest.raises(CaseError) as exc:
+        load_case({**SLOPE, **change})
+    assert where in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_material_file_format(tmp_path):
+    p = tmp_path / "material.yaml"
+    p.write_text("contact: rolling\nkn: 2.0e6\nks_kn: 0.5\nmu: 0.4\nmu_r: 0.2\ndensity: 2600\n"
+                 "damping: 0.1\nsource: biaxial fit\nphi_deg: 31.0\n")
+    material, record = read_material_file(p)
+    assert material == {"name": "fill", "density": 2600.0, "kn": 2.0e6, "ks": 1.0e6,
+                        "friction": 0.4, "damping_ratio": 0.1, "contact": "rolling",
+                        "rolling_friction": 0.2}
+    assert record["phi_deg"] == 31.0 and record["path"] == str(p)
+    p.write_text("contact: linear\nkn: 2.0e6\nmu: 0.4\ndensity: 2600\n")
+    with pytest.raises(CaseError, match="material_file.ks"):
+        read_material_file(p)
+    p.write_text("contact: linear\nkn: fast\nks: 1\nmu: 0.4\ndensity: 2600\n")
+    with pytest.raises(CaseError, match="material_file.kn"):
+        read_material_file(p)
+
+
+def test_relative_material_file_and_record(tmp_path):
+    (tmp_path / "m.yaml").write_text("x: 1\n")
+    (tmp_path / "rec.csv").write_text("0,0\n")
+    import yaml
+
+    case = {**SLOPE, "material": None, "material_file": "m.yaml", "dyke": {"length": 1.0,
+            "height": 0.3, "angle": 40}, "shaking": {"signal": {"type": "record", "path": "rec.csv"}}}
+    case.pop("slope")
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(case))
+    resolved = load_case(tmp_path / "c.yaml")
+    assert resolved["material_file"] == str(tmp_path / "m.yaml")
+    assert resolved["shaking"]["signal"]["path"] == str(tmp_path / "rec.csv")
+    assert resolved["shaking"]["frequencies"] == [3.0, 1.0, 0.3]
