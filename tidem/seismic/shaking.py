@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.state import INACTIVE
 from ..stability import criteria as C
 from ..stability.slope import Fill, judge
 
@@ -165,9 +164,8 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
         for m in monitors:
             vel[m.name].append(float(np.mean(vv[m.ids] @ e)))
             pos[m.name].append(float(np.mean(xx[m.ids] @ e)))
-        act = ids[(w.flags[ids] & INACTIVE) == 0]
-        layer_v.append(_layer_means(vv[ids] @ e, x_start[:, 1], edges) if len(act) else
-                       np.full(layers, np.nan))
+        # layers by the particles' heights at the start (a layer follows its material)
+        layer_v.append(_layer_means(vv[ids] @ e, x_start[:, 1], edges))
 
     wall0 = _time.perf_counter()
     step0 = w.step_count

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.state import FIXED, INACTIVE, VELOCITY
+from ..core.state import INACTIVE
 from . import criteria as C
 
 __all__ = ["FillSpec", "Fill", "build_fill", "slope_profile", "dyke_profile", "profile_height",
