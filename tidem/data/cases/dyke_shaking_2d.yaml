@@ -17,7 +17,6 @@
 name: dyke_shaking_2d
 dim: 2
 seed: 5
-contact: rolling
 material:
   name: rockfill
   density: 2650

@@ -15,7 +15,6 @@
 name: slope_2d
 dim: 2
 seed: 4
-contact: rolling
 material:
   name: rockfill
   density: 2650              # kg/m^3
