@@ -5,7 +5,7 @@ cases at their smoke size and copy the pictures into docs/img/stability/.
     python scripts/make_stability_docs.py slope      # one
     python scripts/make_stability_docs.py --from DIR # copy from a finished run (e.g. scripts/dyke_full.py's)
 
-The slope page shows three smoke slopes (15 and 62 deg of the case's material, 66
+The slope page shows three smoke slopes (20 and 62 deg of the case's material, 66
 deg of a weak one); the seismic page the dyke's three frequencies.  The numbers
 of each run (verdict, criteria, peaks) are written to docs/img/stability/results.json;
 the pages quote them.
@@ -24,7 +24,7 @@ from tidem.cases import run_case
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "img" / "stability"
 
 SLOPES = {
-    "slope_15deg": ["slope.angle=15"],
+    "slope_20deg": ["slope.angle=20", "slope.height=0.25"],
     "slope_62deg": [],
     "slope_66deg_weak": ["slope.angle=66", "contact=linear", "material.contact=linear",
                          "material.rolling_friction=0.0", "material.friction=0.3"],

@@ -75,6 +75,7 @@ def test_weak_steep_slope_from_a_material_file_is_unstable(tmp_path, capsys):
         assert png in s["pictures"] and Image.open(out / png).size[0] > 100
 
 
+@pytest.mark.slow   # about a minute on two free cores (the 0.3 Hz cycle is 17,000 steps)
 def test_dyke_smoke_shakes_at_three_frequencies(tmp_path, capsys):
     out = tmp_path / "dyke"
     code, text, err = run(["run", "dyke_shaking_2d", "--smoke", "--out", str(out)], capsys)
@@ -85,7 +86,8 @@ def test_dyke_smoke_shakes_at_three_frequencies(tmp_path, capsys):
         # seed 004 §4: the base moves by A / (2 pi f)^2 (0.55 cm, 5 cm, 55 cm at full PGA 0.2 g)
         closed = 0.2 * 9.81 / (2 * math.pi * r["frequency"]) ** 2
         assert r["base_check"]["base_range_half"] == pytest.approx(closed, rel=0.01)
-        assert abs(r["base_check"]["base_final"]) < 1e-9
+        # back where it started (to the signal's value at the last whole step)
+        assert abs(r["base_check"]["base_final"]) < 1e-6 * closed
         assert set(r["peaks"]) == {"crest", "mid_slope", "toe", "base"}
         assert (out / r["label"] / "monitors.csv").is_file()
         assert r["newmark_permanent"] is not None
