@@ -48,6 +48,12 @@ def _signals(case: dict) -> list:
         raise CaseError("shaking.signal", str(exc)) from None
 
 
+def _travel(signal, samples: int = 20001) -> float:
+    """The range of the signal's base displacement."""
+    u = signal.displacement(np.linspace(0.0, signal.duration, samples))
+    return float(u.max() - u.min())
+
+
 def _label(f) -> str:
     return "record" if f is None else f"{f:g}Hz"
 
@@ -112,7 +118,9 @@ def run_dyke_case(case: dict, out_dir, arch: str | None = None, log=None) -> dic
         profile = dyke_profile(d["length"], d["height"], d["angle"])
     except ValueError as exc:
         raise CaseError("dyke", str(exc)) from None
-    fill, record = build_case_fill(case, arch, say)
+    # the base row moves with the signal: the domain holds its whole range of travel
+    travel = max(_travel(sig) for _, sig in signals)
+    fill, record = build_case_fill(case, arch, say, side_margin=travel)
     w = fill.world
     plots = case["output"]["plots"]
     try:

@@ -139,10 +139,12 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     if chunk_steps is None:
         span = (1.0 / f / 100.0) if f else signal.duration / 2000.0
         chunk_steps = max(1, int(span / dt))
-    # chunks end on whole steps: chunk k runs steps [k c, (k + 1) c) of the
-    # ``total`` steps the signal lasts, and its times are those of the steps
+    # chunks end on whole steps and are equal to a step (a short last chunk would
+    # record its mean velocity off-centre: a spurious acceleration); chunk k runs
+    # steps [bounds[k], bounds[k + 1]) of the ``total`` steps the signal lasts
     total = max(1, int(round(signal.duration / dt)))
     n_chunks = int(math.ceil(total / chunk_steps))
+    bounds = np.round(np.linspace(0, total, n_chunks + 1)).astype(int)
     monitors = monitors if monitors is not None else default_monitors(fill)
     ids = fill.active_fill()
     x0 = w.positions
@@ -172,7 +174,7 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     record(0.0)
     try:
         for k in range(n_chunks):
-            first, last = k * chunk_steps, min((k + 1) * chunk_steps, total)
+            first, last = int(bounds[k]), int(bounds[k + 1])
             steps, ta, tb = last - first, first * dt, last * dt
             vb = (float(signal.displacement(tb)) - float(signal.displacement(ta))) / (steps * dt)
             v = w.velocities

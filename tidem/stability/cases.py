@@ -58,8 +58,9 @@ def _contact(case: dict, record: dict | None) -> str:
     return case["material"]["contact"]
 
 
-def build_case_fill(case: dict, arch: str | None = None, log=None):
-    """The fill of a case (built, compacted, settled) and the material record."""
+def build_case_fill(case: dict, arch: str | None = None, log=None, side_margin: float = 0.0):
+    """The fill of a case (built, compacted, settled) and the material record;
+    ``side_margin``: room in the domain beyond both ends of the base row."""
     from ..generate import psd_from_spec
 
     f = case["fill"]
@@ -71,7 +72,8 @@ def build_case_fill(case: dict, arch: str | None = None, log=None):
     spec = FillSpec(width=f["width"], height=f["height"], psd=psd, material=material,
                     porosity=f["porosity"], base=f["base"], base_radius=f["base_radius"],
                     base_friction=f["base_friction"], runout=f["runout"],
-                    back_runout=f["back_runout"], contact=_contact(case, record),
+                    back_runout=f["back_runout"], side_margin=side_margin,
+                    contact=_contact(case, record),
                     local_damping=f["local_damping"], dt_safety=f["dt_safety"], seed=case["seed"],
                     arch=arch or case["arch"], settle_steps=f["settle_steps"],
                     relax_steps=f["relax_steps"], gravity=f["gravity"])

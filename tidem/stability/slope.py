@@ -129,6 +129,7 @@ class FillSpec:
     base_friction: float | None = None
     runout: float | None = None
     back_runout: float = 0.0
+    side_margin: float = 0.0      # domain beyond both ends of the base row (a shaken base moves)
     contact: str = "linear"
     local_damping: float = 0.7
     dt_safety: float = 0.2
@@ -392,8 +393,8 @@ def build_fill(spec: FillSpec, log=None) -> Fill:
     rb = spec.base_radius or 0.25 * sum(spec.psd.d_range)
     runout = spec.runout if spec.runout is not None else spec.height
     x_lo, x_hi = -spec.back_runout, spec.width + runout
-    lo = np.array([x_lo - 2 * dmax, -4 * rb - dmax])
-    hi = np.array([x_hi + 2 * dmax, 1.6 * spec.height + 4 * dmax])
+    lo = np.array([x_lo - 2 * dmax - spec.side_margin, -4 * rb - dmax])
+    hi = np.array([x_hi + 2 * dmax + spec.side_margin, 1.6 * spec.height + 4 * dmax])
     pk = random_box(np.array([0.0, 0.0]), np.array([spec.width, spec.height]), spec.psd, rng,
                     porosity=spec.porosity if spec.porosity is not None else 0.3)
     n_base = int(math.ceil((x_hi - x_lo) / (2 * rb))) + 1 if spec.base == "particles" else 0
