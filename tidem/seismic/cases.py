@@ -87,8 +87,10 @@ def _frequency_plots(out: Path, runs: list, title: str) -> list[str]:
         ys = {n: np.array([r["peaks"][n][key] for r in harmonic])[order] for n in names
               if not (key == "u_rel_max" and n.startswith("base"))}
         tio.plot_xy(out / fname, f[order], ys, xlabel="frequency [Hz]", ylabel=ylabel, logx=True,
-                    title=f"{title}: {ylabel.split(' [')[0]} (seed 004 Fig. {11 if key == 'a_max' else 12})")
+                    title=f"{title} (as seed 004 Fig. {11 if key == 'a_max' else 12})")
         made.append(fname)
+    if "profile" not in runs[0]:
+        return made
     first = runs[0]["profile"]
     ys = {_label(r["frequency"]): np.asarray(r["profile"]["amplification"]) for r in runs}
     tio.plot_xy(out / "acceleration_profile.png", np.asarray(first["height"]), ys,
