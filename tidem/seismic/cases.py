@@ -27,7 +27,7 @@ import numpy as np
 from .. import __version__
 from .. import io as tio
 from ..io import CaseError
-from ..stability.cases import build_case_fill, carve_and_judge, thresholds, write_case, write_pictures
+from ..stability.cases import build_case_fill, carve_and_judge, start_case, write_pictures
 from ..stability.slope import dyke_profile
 from .newmark import newmark_estimate
 from .shaking import default_monitors, pseudo_static_yield, shake
@@ -102,12 +102,7 @@ def _frequency_plots(out: Path, runs: list, title: str) -> list[str]:
 
 def run_dyke_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict:
     """Run a resolved dyke case; returns (and writes) its summary."""
-    say = log or (lambda _m: None)
-    t0 = _time.perf_counter()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_case(out, case)
-    th = thresholds(case)
+    say, t0, out, th = start_case(case, out_dir, log)
     signals = _signals(case)
     d, sh = case["dyke"], case["shaking"]
     if d["height"] > case["fill"]["height"]:

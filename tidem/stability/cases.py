@@ -31,7 +31,7 @@ from . import criteria as C
 from .slope import FillSpec, build_fill, judge, slope_profile
 
 __all__ = ["run_slope_case", "build_case_fill", "material_of", "write_pictures", "write_case",
-           "carve_and_judge", "thresholds"]
+           "carve_and_judge", "thresholds", "start_case"]
 
 
 def material_of(case: dict) -> tuple[dict, dict | None]:
@@ -157,16 +157,20 @@ def carve_and_judge(case: dict, fill, profile, out: Path, th: C.Thresholds, pref
     return res, x_ref
 
 
+def start_case(case: dict, out_dir, log=None):
+    """The opening of a slope or dyke run: (log, start time, output folder,
+    thresholds), with case.resolved.yaml written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_case(out, case)
+    return log or (lambda _m: None), _time.perf_counter(), out, thresholds(case)
+
+
 def run_slope_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict:
     """Run a resolved slope case; returns (and writes) its summary."""
     from .strength import strength_reduction
 
-    say = log or (lambda _m: None)
-    t0 = _time.perf_counter()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_case(out, case)
-    th = thresholds(case)
+    say, t0, out, th = start_case(case, out_dir, log)
     fill, record = build_case_fill(case, arch, say)
     w = fill.world
     try:

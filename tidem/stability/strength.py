@@ -61,29 +61,27 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
     base = {m["name"]: m["friction"] for m in w.materials if m["name"] != fill.walls_material}
     min_steps = min(th.window_steps, trial_steps) if min_steps is None else min_steps
     trials = []
-    stable_f, failed_f = 1.0, None
-    stable_state = fill.save()
-    n = int(math.floor((max_factor - 1.0) / step + 1e-9))
-    for k in range(1, n + 1):
-        f = 1.0 + k * step
+    state = {"stable": 1.0, "failed": None, "saved": fill.save()}
+
+    def attempt(f: float) -> bool:
+        """One trial at F = f; keeps the bracket and the last stable state."""
         word = _trial(fill, f, base, th, trial_steps, check_every, min_steps)
         trials.append((f, word))
         say(f"strength reduction: F = {f:.3f}: {word}")
         if word == "stable":
-            stable_f, stable_state = f, fill.save()
+            state.update(stable=f, saved=fill.save())
         else:
-            failed_f = f
+            state["failed"] = f
+        return word == "stable"
+
+    n = int(math.floor((max_factor - 1.0) / step + 1e-9))
+    for k in range(1, n + 1):
+        if not attempt(1.0 + k * step):
             break
-    for _ in range(refine if failed_f is not None else 0):
-        mid = 0.5 * (stable_f + failed_f)
-        fill.restore(stable_state)
-        word = _trial(fill, mid, base, th, trial_steps, check_every, min_steps)
-        trials.append((mid, word))
-        say(f"strength reduction: F = {mid:.3f}: {word}")
-        if word == "stable":
-            stable_f, stable_state = mid, fill.save()
-        else:
-            failed_f = mid
+    for _ in range(refine if state["failed"] is not None else 0):
+        fill.restore(state["saved"])
+        attempt(0.5 * (state["stable"] + state["failed"]))
+    stable_f, failed_f, stable_state = state["stable"], state["failed"], state["saved"]
     fill.restore(stable_state)
     reduce_strength(fill, 1.0, base)
     fos = 0.5 * (stable_f + failed_f) if failed_f is not None else None
