@@ -1,0 +1,228 @@
+"""The diagnosis: calibrate the base model, locate the residual, score each effect on held-out data.
+
+1. The measured curves are split into a calibration part and a held-out part (by confining
+   pressure).  The base parameters are calibrated on the calibration part; the held-out
+   gap G0 is the RMS of the scaled residual (seed 000 eq. 13 with q / q_peak and
+   eps_v / max|eps_v|, :class:`tidem.calibrate.objective.LoadSteps`) on the held-out part.
+2. Where the gap lies: the features of every curve (:mod:`.features`) measured against
+   simulated, and the shares of the squared residual per strain range.
+3. Each catalogued effect is added with its strength free and the base parameters
+   refitted, on the calibration part only; its score is the held-out gap G_e it leaves.
+4. The noise floor N is read off the data: the scatter of each scaled measured series
+   from its second differences (for independent scatter of standard deviation s on a
+   smooth curve the second difference has standard deviation sqrt(6) s; its median
+   absolute value, times 1.4826, estimates that robustly against kinks such as a peak).  A model
+   exact up to that scatter leaves an RMS of about N; the gap is called closed when it is
+   below ``threshold = max(threshold_factor N, tolerance)`` (3 N by default: a residual
+   three times the scatter is not scatter).
+5. Verdict: ``none needed`` when G0 <= threshold; ``explained`` by the best effect when it
+   helps (G0 - G_e > max(min_reduction G0, N)) and brings the gap below the threshold;
+   otherwise ``unexplained remainder`` (naming the best effect's partial reduction when it
+   helps at all) - the diagnosis never forces an effect onto a gap it does not close.
+
+Fits run through a :class:`tidem.calibrate.cache.PointCache` (one file per point), by a
+bounded least-squares on the simulator (``fitter: least_squares``, for smooth models) or
+by :func:`tidem.calibrate.calibration.calibrate_curves` (``fitter: calibrate``: response
+surfaces then Levenberg-Marquardt, for DEM curves and the calibration executors).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..calibrate.cache import PointCache
+from ..calibrate.calibration import Method, Parameter, calibrate_curves
+from ..calibrate.objective import LoadSteps
+from .effects import Effect
+from .features import curve_features, feature_gaps, residual_location
+
+__all__ = ["Options", "noise_floor", "diagnose", "split_curves"]
+
+
+@dataclass
+class Options:
+    load_steps: int = 20
+    targets: tuple = ("q", "eps_v")
+    threshold_factor: float = 3.0
+    tolerance: float = 0.0
+    min_reduction: float = 0.25
+    fitter: str = "least_squares"        # least_squares | calibrate
+    method: dict = field(default_factory=dict)   # tidem.calibrate Method fields (fitter: calibrate)
+    dim: int = 2
+
+    def __post_init__(self):
+        if self.fitter not in ("least_squares", "calibrate"):
+            raise ValueError(f"diagnosis.fitter must be least_squares or calibrate, got {self.fitter!r}")
+
+
+def split_curves(curves, holdout_pressures):
+    """(calibration curves, held-out curves): held out are those at ``holdout_pressures``."""
+    held = [c for c in curves if any(math.isclose(c.sigma3, p, rel_tol=1e-6) for p in holdout_pressures)]
+    if not held:
+        raise ValueError(f"holdout.pressures: no curve at {', '.join(f'{p:g}' for p in holdout_pressures)} Pa "
+                         f"(the data have {', '.join(f'{c.sigma3:g}' for c in curves)})")
+    cal = [c for c in curves if c not in held]
+    if not cal:
+        raise ValueError("holdout.pressures: every curve is held out; none is left to calibrate on")
+    return cal, held
+
+
+def noise_floor(curves, targets=("q", "eps_v")) -> float:
+    """RMS scatter of the scaled measured series, from their second differences (robust)."""
+    variances = []
+    for c in curves:
+        for t in targets:
+            y = np.asarray(c.q if t == "q" else c.eps_v, float)
+            scale = c.q_peak if t == "q" else max(float(np.max(np.abs(y))), 1e-12)
+            d2 = np.diff(y / scale, 2)
+            if d2.size:
+                variances.append((1.4826 * float(np.median(np.abs(d2)))) ** 2 / 6.0)
+    return float(np.sqrt(np.mean(variances))) if variances else 0.0
+
+
+class _Evaluator:
+    """One simulator behind the point cache."""
+
+    def __init__(self, sim, cache: PointCache):
+        self.sim, self.cache = sim, cache
+        self.key = sim.key() if hasattr(sim, "key") else type(sim).__name__
+        self.runs = 0
+
+    def __call__(self, values: dict) -> dict:
+        hit = self.cache.get(self.key, values)
+        if hit is not None:
+            return hit
+        result = self.sim(values)
+        self.runs += 1
+        self.cache.put(self.key, values, result)
+        return result
+
+
+def _least_squares(steps, evaluate, params: list[Parameter]) -> dict:
+    from scipy.optimize import least_squares
+
+    x0 = np.array([p.initial for p in params], float)
+    lo = np.array([p.lower if p.lower is not None else -np.inf for p in params]) / x0
+    hi = np.array([p.upper if p.upper is not None else np.inf for p in params]) / x0
+    names = [p.name for p in params]
+
+    def residuals(x):
+        values = dict(zip(names, map(float, np.clip(x, lo, hi) * x0)))
+        return steps.residuals(steps.response(evaluate(values)))
+
+    start = np.clip(np.ones(len(params)), lo + 1e-9, hi - 1e-9)
+    best = least_squares(residuals, start, bounds=(lo, hi), diff_step=1e-4, x_scale=1.0, max_nfev=400)
+    return dict(zip(names, map(float, best.x * x0)))
+
+
+def _fit(steps, sim, evaluate, params, options, cache, log) -> dict:
+    if options.fitter == "least_squares":
+        return _least_squares(steps, evaluate, params)
+    cal = calibrate_curves(steps, sim, params, Method(**options.method), cache=cache, log=log, progress=False)
+    return dict(zip(cal.names, map(float, cal.values)))
+
+
+def _strength_starts(effect: Effect, fitter: str) -> list[float]:
+    """Where fits of an effect's strength start: its initial value, and for the cheap
+    least-squares fitter also two points further into its range (a strong effect is
+    otherwise missed from a start near neutral: the refitted base parameters absorb part
+    of it first and the fit stops in a local minimum)."""
+    if fitter != "least_squares":
+        return [effect.initial]
+    span = effect.upper - effect.lower
+    return [effect.initial, effect.lower + 0.25 * span, effect.lower + 0.6 * span]
+
+
+def _fit_effect(steps, sim, evaluate, starts, effect, options, cache, log) -> dict:
+    best, best_J = None, math.inf
+    cheap = options.fitter == "least_squares"
+    for start in starts if cheap else starts[:1]:
+        for s0 in _strength_starts(effect, options.fitter):
+            params = start + [Parameter(effect.parameter, s0, effect.lower, effect.upper)]
+            values = _fit(steps, sim, evaluate, params, options, cache, log)
+            J = steps.objective(steps.response(evaluate(values)))
+            if J < best_J:
+                best, best_J = values, J
+    return best
+
+
+def _features(steps, result, dim) -> list[dict]:
+    """Per curve: measured and simulated features and their normalised gaps."""
+    out = []
+    for c, s in zip(steps.curves, steps.match(result)):
+        m = curve_features(c.eps1, c.q, c.eps_v, dim)
+        f = curve_features(s["eps1"], s["q"], s.get("eps_v"), dim)
+        out.append({"sigma3": c.sigma3, "measured": m, "simulated": f, "gap": feature_gaps(m, f)})
+    return out
+
+
+def _judge(part_steps, evaluate, values, dim) -> dict:
+    result = evaluate(values)
+    response = part_steps.response(result)
+    return {"rms": part_steps.objective(response), "result": result,
+            "location": residual_location(part_steps, response),
+            "features": _features(part_steps, result, dim)}
+
+
+def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effect], holdout_pressures,
+             options: Options | None = None, cache: PointCache | None = None, log=None) -> dict:
+    """The gap diagnosis of measured ``curves`` (see the module docstring).
+
+    ``make_sim(pressures)``: the simulator for those confining pressures, taking the
+    base parameters and the effects' parameters (:mod:`.effects`)."""
+    options = options or Options()
+    cache = cache or PointCache(None)
+    log = log or (lambda message: None)
+    t0 = time.perf_counter()
+    cal_curves, held_curves = split_curves(curves, holdout_pressures)
+    steps = {"calibration": LoadSteps(cal_curves, options.load_steps, tuple(options.targets)),
+             "held_out": LoadSteps(held_curves, options.load_steps, tuple(options.targets))}
+    sims = {part: make_sim(s.pressures) for part, s in steps.items()}
+    evaluate = {part: _Evaluator(sim, cache) for part, sim in sims.items()}
+    noise = noise_floor(curves, options.targets)
+    threshold = max(options.threshold_factor * noise, options.tolerance)
+
+    log("calibrating the base model on " + ", ".join(f"{p / 1e3:g}" for p in steps["calibration"].pressures)
+        + " kPa")
+    base_values = _fit(steps["calibration"], sims["calibration"], evaluate["calibration"], base_params,
+                       options, cache, log)
+    base = {"parameters": base_values,
+            **{part: _judge(steps[part], evaluate[part], base_values, options.dim) for part in steps}}
+    G0 = base["held_out"]["rms"]
+    log(f"base: held-out RMS {G0:.4g} (calibration {base['calibration']['rms']:.4g}; noise floor {noise:.3g}, "
+        f"threshold {threshold:.3g})")
+
+    scored = []
+    # base parameters start at their calibrated values, and (least squares) at the user's start
+    starts = [[Parameter(p.name, base_values[p.name], p.lower, p.upper) for p in base_params], base_params]
+    for effect in effects:
+        values = _fit_effect(steps["calibration"], sims["calibration"], evaluate["calibration"], starts, effect,
+                             options, cache, log)
+        judged = {part: _judge(steps[part], evaluate[part], values, options.dim) for part in steps}
+        G = judged["held_out"]["rms"]
+        helps = (G0 - G) > max(options.min_reduction * G0, noise)
+        scored.append({"effect": effect.name, "parameter": effect.parameter, "strength": values[effect.parameter],
+                       "parameters": values, "held_out_rms": G, "calibration_rms": judged["calibration"]["rms"],
+                       "reduction": 1.0 - G / G0 if G0 > 0 else 0.0, "helps": bool(helps), **judged})
+        log(f"{effect.name}: {effect.parameter} = {values[effect.parameter]:.4g}, held-out RMS {G:.4g} "
+            f"({100 * (1 - G / G0):.0f} % less)")
+    scored.sort(key=lambda s: s["held_out_rms"])
+    best = scored[0] if scored else None
+    if G0 <= threshold:
+        verdict, explanation = "none needed", None
+    elif best is not None and best["helps"] and best["held_out_rms"] <= threshold:
+        verdict, explanation = "explained", best["effect"]
+    else:
+        verdict, explanation = "unexplained remainder", None
+    runs = sum(e.runs for e in evaluate.values())
+    return {"verdict": verdict, "effect": explanation,
+            "best_partial": best["effect"] if best is not None and best["helps"] and explanation is None else None,
+            "noise_floor": noise, "threshold": threshold,
+            "calibration_pressures": steps["calibration"].pressures,
+            "held_out_pressures": steps["held_out"].pressures,
+            "base": base, "ranking": scored, "simulations": runs, "cache_hits": cache.hits,
+            "wall_seconds": round(time.perf_counter() - t0, 2), "_steps": steps}
