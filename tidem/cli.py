@@ -1,4 +1,4 @@
-"""Command line: ``tidem run | validate | calibrate | bench | info``.
+"""Command line: ``tidem run | validate | calibrate | gap | bench | info``.
 
 Errors are one line on stderr, ``tidem: error: ...``; exit status 2 for problems
 in the input (case file, arguments), 3 when a simulation fails.
@@ -65,6 +65,14 @@ def _parser() -> argparse.ArgumentParser:
     cal.add_argument("--address", metavar="ADDR", help="cluster address (default: DASK_SCHEDULER_ADDRESS or "
                                                        "RAY_ADDRESS)")
     cal.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+
+    gap = sub.add_parser("gap", help="diagnose the gap between a calibrated model and measured curves",
+                         description="Calibrate the base model of a gap case, locate its residual, score "
+                                     "each catalogued effect by the held-out gap it leaves and rank them; "
+                                     "writes report.md, gap.json, overlays.png, features.png, location.png, "
+                                     "ranking.png and the point cache (cache/).")
+    case_args(gap)
+    gap.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
     val = sub.add_parser("validate", help="check a case file without running it")
     case_args(val)
@@ -173,6 +181,17 @@ def _cmd_calibrate(a) -> int:
     return 0
 
 
+def _cmd_gap(a) -> int:
+    from .gap.case import load_gap_case, resolve_gap_case, run_gap
+
+    case = load_gap_case(resolve_gap_case(a.case), a.overrides, smoke=a.smoke)
+    s = run_gap(case, a.out, log=lambda m: print(f"tidem: {m}", file=sys.stderr, flush=True))
+    effect = f" ({s['effect']})" if s["effect"] else ""
+    print(f"done: {s['case']}: {s['verdict']}{effect}; base held-out RMS {s['base']['held_out']['rms']:.4g}, "
+          f"threshold {s['threshold']:.3g}; {s['simulations']} simulations in {s['wall_seconds']:.1f} s; {s['report']}")
+    return 0
+
+
 def _cmd_info(a) -> int:
     from .backend import info
 
@@ -214,7 +233,7 @@ def main(argv=None) -> int:
         if a.command is None:
             _parser().print_help()
             return EXIT_INPUT
-        return {"run": _cmd_run, "validate": _cmd_validate, "calibrate": _cmd_calibrate, "info": _cmd_info,
+        return {"run": _cmd_run, "validate": _cmd_validate, "calibrate": _cmd_calibrate, "gap": _cmd_gap, "info": _cmd_info,
                 "cases": _cmd_cases}[a.command](a)
     except _UsageError as exc:
         return _error(str(exc), EXIT_INPUT)
