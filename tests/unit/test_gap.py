@@ -1,0 +1,89 @@
+"""Gap diagnosis: catalogue, features, noise floor, case checks and the quick CLI case."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tidem.calibrate.data import Curve
+from tidem.gap import EFFECTS, Effect, EffectModel, noise_floor, register_effect
+from tidem.gap.case import load_gap_case
+from tidem.gap.effects import DemEffects
+from tidem.gap.features import curve_features
+from tidem.io import CaseError
+
+
+def test_catalogue_holds_the_three_effects_and_refuses_a_second_of_a_name():
+    assert {"rolling_resistance", "breakage", "upscaling"} <= set(EFFECTS)
+    with pytest.raises(ValueError, match="already in the catalogue"):
+        register_effect(Effect("breakage", "b", 0.0, 0.1, 0.0, 1.0, (0.1, 0.2), "again"))
+    with pytest.raises(ValueError, match="outside"):
+        register_effect(Effect("bad_start", "b", 0.0, 2.0, 0.0, 1.0, (0.1, 0.2), "start out of range"))
+
+
+def test_dem_forms_translate_into_lab_parameters():
+    class Lab:   # the part of a LabSimulator DemEffects reads
+        case = {"specimen": {"psd": {"rmin": 1e-3, "rmax": 2e-3}}}
+
+        def key(self):
+            return "lab"
+
+    sim = DemEffects(Lab())
+    got = sim.translate({"kn": 5e7, "mu_r": 0.2, "size_factor": 3.0})
+    assert got == {"kn": 5e7, "rolling_friction": 0.2, "specimen.psd.rmin": 3e-3, "specimen.psd.rmax": 6e-3}
+    with pytest.raises(ValueError, match="no DEM form"):
+        sim.translate({"breakage": 0.2})
+
+
+def test_neutral_effects_leave_the_model_alone_and_rolling_raises_peak_and_dilation():
+    m = EffectModel((100e3,))
+    base = m.curves({})[0]
+    same = m.curves({"mu_r": 0.0, "breakage": 0.0, "size_factor": 1.0})[0]
+    assert base == same
+    rolled = m.curves({"mu_r": 0.3})[0]
+    assert max(rolled["q"]) > 1.2 * max(base["q"])
+    assert rolled["eps_v"][-1] < base["eps_v"][-1] - 1e-3          # more dilation (contraction +)
+
+
+def test_features_of_a_peaked_curve():
+    # q rises linearly to 100 kPa at 1 %, then falls to 80 kPa at 4 %: E50 = 50 kPa / 0.5 % = 10 MPa
+    eps = np.linspace(0.0, 0.04, 401)
+    q = np.where(eps <= 0.01, 1e7 * eps, 1e5 - (eps - 0.01) / 0.03 * 2e4)
+    f = curve_features(eps, q)
+    assert f["q_peak"] == pytest.approx(1e5)
+    assert f["eps_peak"] == pytest.approx(0.01)
+    assert f["E50"] == pytest.approx(1e7, rel=1e-3)
+    assert f["softening"] == pytest.approx(0.19, abs=0.01)    # last tenth averages 81 kPa
+
+
+def test_noise_floor_recovers_a_known_scatter():
+    # 1 % scatter of q on a smooth curve, eps_v free of it: the floor (RMS over the two
+    # series) is about 1 % / sqrt(2) (the scatter grows along the curve with q: 25 % slack)
+    rng = np.random.default_rng(3)
+    eps = np.linspace(0, 0.05, 2001)
+    q = 1e5 * eps / (eps + 0.005)
+    curve = Curve(1e5, eps, q * (1 + 0.01 * rng.standard_normal(eps.size)), 0.5 * eps)
+    assert noise_floor([curve]) == pytest.approx(0.01 / np.sqrt(2.0), rel=0.25)
+
+
+def test_case_errors_name_the_key():
+    with pytest.raises(CaseError, match="data"):
+        load_gap_case({"name": "x", "data": {}})
+    with pytest.raises(CaseError, match=r"effects\[0\]"):
+        load_gap_case({"data": {"withheld": {"effect": None}}, "effects": ["shape_only"]})
+    with pytest.raises(CaseError, match="unknown key"):
+        load_gap_case({"data": {"withheld": {"effect": None}}, "colour": 1})
+
+
+def test_tidem_gap_smoke_finds_the_withheld_rolling_resistance(tmp_path):
+    # gap_biaxial_2d: data with rolling resistance mu_r = 0.3 the diagnosis is not told of
+    from tidem.cli import main
+
+    assert main(["gap", "cases/gap_biaxial_2d.yaml", "--out", str(tmp_path), "--smoke"]) == 0
+    s = json.loads((tmp_path / "gap.json").read_text())
+    assert s["verdict"] == "explained" and s["effect"] == "rolling_resistance"
+    assert s["ranking"][0]["strength"] == pytest.approx(0.3, rel=0.1)
+    assert s["ranking"][0]["held_out_rms"] <= 0.5 * s["base"]["held_out"]["rms"]
+    for name in ("report.md", "overlays.png", "features.png", "location.png", "ranking.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "Explained by rolling_resistance" in (tmp_path / "report.md").read_text()
