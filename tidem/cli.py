@@ -211,6 +211,12 @@ def _cmd_cases(a) -> int:
         c = load_calibrate_case(resolve_calibrate_case(name))
         print(f"{name}: tidem calibrate: {', '.join(c['parameters'])} of {_describe_lab(c['lab'])} "
               f"by the {c['method']['type']} method")
+    from .gap.case import builtin_gap_cases, load_gap_case, resolve_gap_case
+
+    for name in builtin_gap_cases():
+        c = load_gap_case(resolve_gap_case(name))
+        print(f"{name}: tidem gap: {', '.join(c['parameters'])} calibrated, effects {', '.join(c['effects'])} "
+              f"scored on held-out data ({c['simulator']} simulator)")
     return 0
 
 

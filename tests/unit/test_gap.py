@@ -87,3 +87,10 @@ def test_tidem_gap_smoke_finds_the_withheld_rolling_resistance(tmp_path):
     for name in ("report.md", "overlays.png", "features.png", "location.png", "ranking.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert "Explained by rolling_resistance" in (tmp_path / "report.md").read_text()
+
+
+def test_held_out_pressure_not_in_the_data_is_a_one_line_error(tmp_path, capsys):
+    from tidem.cli import main
+
+    assert main(["gap", "gap_biaxial_2d", "--out", str(tmp_path), "--set", "holdout.pressures=[300.0e3]"]) == 2
+    assert "holdout.pressures" in capsys.readouterr().err

@@ -37,6 +37,7 @@ import numpy as np
 from ..calibrate.cache import PointCache
 from ..calibrate.calibration import Method, Parameter, calibrate_curves
 from ..calibrate.objective import LoadSteps
+from ..io import CaseError
 from .effects import Effect
 from .features import curve_features, feature_gaps, residual_location
 
@@ -63,11 +64,11 @@ def split_curves(curves, holdout_pressures):
     """(calibration curves, held-out curves): held out are those at ``holdout_pressures``."""
     held = [c for c in curves if any(math.isclose(c.sigma3, p, rel_tol=1e-6) for p in holdout_pressures)]
     if not held:
-        raise ValueError(f"holdout.pressures: no curve at {', '.join(f'{p:g}' for p in holdout_pressures)} Pa "
-                         f"(the data have {', '.join(f'{c.sigma3:g}' for c in curves)})")
+        raise CaseError("holdout.pressures", f"no curve at {', '.join(f'{p:g}' for p in holdout_pressures)} Pa "
+                                             f"(the data have {', '.join(f'{c.sigma3:g}' for c in curves)})")
     cal = [c for c in curves if c not in held]
     if not cal:
-        raise ValueError("holdout.pressures: every curve is held out; none is left to calibrate on")
+        raise CaseError("holdout.pressures", "every curve is held out; none is left to calibrate on")
     return cal, held
 
 
