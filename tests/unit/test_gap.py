@@ -94,3 +94,17 @@ def test_held_out_pressure_not_in_the_data_is_a_one_line_error(tmp_path, capsys)
 
     assert main(["gap", "gap_biaxial_2d", "--out", str(tmp_path), "--set", "holdout.pressures=[300.0e3]"]) == 2
     assert "holdout.pressures" in capsys.readouterr().err
+
+
+def test_dem_rolling_resistance_switches_the_case_to_the_rolling_law():
+    # rolling_friction is read by the rolling contact law only (tidem.io.case_schema)
+    from tidem.calibrate.calibration import resolve_calibrate_case
+    from tidem.calibrate.simulator import LabSimulator, apply_parameters
+    from tidem.io.calibrate_schema import load_calibrate_case
+
+    lab = load_calibrate_case(resolve_calibrate_case("calibrate_biaxial_2d"))["lab"]
+    sim = DemEffects(LabSimulator(lab), ("rolling_resistance", "upscaling"))
+    assert {m["contact"] for m in sim.simulator.case["materials"]} == {"rolling"}
+    case = apply_parameters(sim.simulator.case, sim.translate({"mu": 0.4, "mu_r": 0.2, "size_factor": 2.0}))
+    assert case["materials"][0]["rolling_friction"] == 0.2
+    assert case["specimen"]["psd"]["rmax"] == pytest.approx(2 * lab["specimen"]["psd"]["rmax"])

@@ -141,7 +141,8 @@ def _make_sim(case: dict, curves):
     from .effects import DemEffects
 
     lab = prepare_lab_case(case["lab"], curves)
-    return lambda pressures: DemEffects(LabSimulator(lab, pressures=tuple(pressures)))
+    effects = tuple(case["effects"])
+    return lambda pressures: DemEffects(LabSimulator(lab, pressures=tuple(pressures)), effects)
 
 
 def run_gap(case: dict, out_dir, log=None) -> dict:

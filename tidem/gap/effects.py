@@ -38,6 +38,7 @@ class Effect:
     strengths: tuple               # two strengths planted by the withheld-effect suite
     description: str
     dem: Callable | None = field(default=None, compare=False)   # (case, value) -> lab parameters
+    dem_case: Callable | None = field(default=None, compare=False)   # case -> case the DEM form needs
 
     def dem_parameters(self, case: dict, value: float) -> dict:
         if self.dem is None:
@@ -48,6 +49,14 @@ class Effect:
 
 def _rolling(case: dict, value: float) -> dict:
     return {"rolling_friction": value}
+
+
+def _rolling_law(case: dict) -> dict:
+    # rolling_friction is only read by the rolling contact law (a World uses the first
+    # material's); at mu_r = 0 the rolling moment is capped at zero: the linear law's response
+    for material in case["materials"]:
+        material["contact"] = "rolling"
+    return case
 
 
 def _upscaling(case: dict, value: float) -> dict:
@@ -84,7 +93,7 @@ def catalogue(names=None) -> list[Effect]:
 register_effect(Effect(
     "rolling_resistance", "mu_r", 0.0, 0.05, 1e-4, 1.0, (0.08, 0.3),
     "rolling resistance at the contacts, standing for non-round grains (seed 002: spheres "
-    "underestimate the peak of a real sand)", dem=_rolling))
+    "underestimate the peak of a real sand)", dem=_rolling, dem_case=_rolling_law))
 register_effect(Effect(
     "breakage", "breakage", 0.0, 0.1, 1e-4, 1.0, (0.15, 0.4),
     "grain breakage: strength and dilatancy lost with pressure (seeds 003, 004)"))
@@ -98,9 +107,26 @@ register_effect(Effect(
 class DemEffects:
     """A DEM lab simulator that also takes effect strengths: ``values`` holding an
     effect's parameter are translated into the lab parameters of its DEM form.  The
-    catalogue is looked up by name when called, so it pickles to workers."""
+    case is first changed as the ``effects`` named need (``Effect.dem_case``: the
+    rolling contact law for rolling resistance), so the base and every effect run on
+    one law.  The catalogue is looked up by name when called, so it pickles to workers."""
 
     simulator: object
+    effects: tuple = ()
+
+    def __post_init__(self):
+        import copy
+        import dataclasses
+
+        hooks = [e.dem_case for e in catalogue(list(self.effects)) if e.dem_case is not None]
+        if hooks:
+            from ..io import load_case
+
+            case = copy.deepcopy(self.simulator.case)
+            case.pop("smoke", None)
+            for hook in hooks:
+                case = hook(case)
+            self.simulator = dataclasses.replace(self.simulator, case=load_case(case))
 
     def key(self) -> str:
         return "dem_effects:" + self.simulator.key()
