@@ -161,7 +161,7 @@ def write_outputs(out: Path, case: dict, source: str, curves, result: dict) -> d
                 _plot_ranking(out / "ranking.png", result).name]
     s["pictures"] = pictures
     atomic_write_text(out / "gap.json", json.dumps(s, indent=2, default=float) + "\n")
-    lines = [f"# Gap diagnosis: {s['case']}", "", f"Data: {Path(source).name if s['data'] == source and Path(source).is_file() else source}. Simulator: {s['simulator']}. Calibrated on "
+    lines = [f"# Gap diagnosis: {s['case']}", "", f"Data: {Path(source).name if Path(source).is_file() else source}. Simulator: {s['simulator']}. Calibrated on "
              + ", ".join(_kpa(p) for p in s["calibration_pressures"]) + "; held out: "
              + ", ".join(_kpa(p) for p in s["held_out_pressures"]) + ".", "", _verdict_text(s), "",
              "## Base model", "", "| parameter | value |", "|---|---|"]
