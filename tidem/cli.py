@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from . import __version__
 
@@ -73,6 +74,16 @@ def _parser() -> argparse.ArgumentParser:
                                      "ranking.png and the point cache (cache/).")
     case_args(gap)
     gap.add_argument("--out", required=True, metavar="DIR", help="output folder")
+
+    chain = sub.add_parser("chain", help="the whole job at small size: biaxial test, calibration, "
+                                         "slope verdict, dyke shake",
+                           description="Run a biaxial test, calibrate kn, ks/kn and mu to its curves, "
+                                       "judge a slope and shake a dyke built from the calibrated "
+                                       "material file; writes biaxial/, calibration/, slope/, dyke/, "
+                                       "chain.json and chain.md in the output folder.")
+    chain.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    chain.add_argument("--smoke", action="store_true", help="shorter stages (a quick check)")
+    chain.add_argument("--arch", choices=("cpu", "gpu", "auto"), help="compute backend")
 
     val = sub.add_parser("validate", help="check a case file without running it")
     case_args(val)
@@ -234,6 +245,20 @@ def _cmd_gap(a) -> int:
     return 0
 
 
+def _cmd_chain(a) -> int:
+    from .chain import run_chain
+
+    s = run_chain(a.out, smoke=a.smoke, arch=a.arch,
+                  log=lambda m: print(f"tidem: {m}", file=sys.stderr, flush=True))
+    st = s["stages"]
+    par = ", ".join(f"{n} = {v:.4g}" for n, v in st["calibration"]["parameters"].items())
+    print(f"done: chain in {s['wall_seconds']:.0f} s: biaxial peak q "
+          f"{', '.join(f'{v:.4g}' for v in st['biaxial']['peak_q_kpa'])} kPa; calibrated {par}; "
+          f"slope {st['slope']['verdict'].upper()}; dyke {st['dyke']['verdict'].upper()}; "
+          f"{Path(a.out) / 'chain.md'}")
+    return 0
+
+
 def _cmd_info(a) -> int:
     from .backend import info
 
@@ -281,7 +306,8 @@ def main(argv=None) -> int:
         if a.command is None:
             _parser().print_help()
             return EXIT_INPUT
-        return {"run": _cmd_run, "validate": _cmd_validate, "calibrate": _cmd_calibrate, "gap": _cmd_gap, "info": _cmd_info,
+        return {"run": _cmd_run, "validate": _cmd_validate, "calibrate": _cmd_calibrate, "gap": _cmd_gap,
+                "chain": _cmd_chain, "info": _cmd_info,
                 "cases": _cmd_cases}[a.command](a)
     except _UsageError as exc:
         return _error(str(exc), EXIT_INPUT)
