@@ -24,7 +24,7 @@ import numpy as np
 from .atomic import atomic_open
 
 __all__ = ["plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
-           "plot_plastic_strain", "plot_mohr_circles"]
+           "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement"]
 
 _STRESS_UNITS = {"Pa": 1.0, "kPa": 1e-3, "MPa": 1e-6}
 _BRANCH_COLOURS = {"loading": "C0", "unloading": "C1", "reloading": "C2"}
@@ -274,4 +274,30 @@ def plot_mohr_circles(path: str | os.PathLike, sigma1, sigma3, *, cohesion: floa
         axes.set_title(title)
     _finish(axes, f"normal stress sigma [{stress_unit}]", f"shear stress tau [{stress_unit}]",
             legend=labels is not None or cohesion is not None)
+    return _save(figure, path)
+
+
+def plot_force_displacement(path: str | os.PathLike, curves: Mapping[str, Sequence], *,
+                            peaks: tuple[object, object] | None = None, force_unit: str = "kN",
+                            title: str = "", figsize: tuple[float, float] = (6.4, 4.8),
+                            dpi: int = 100) -> Path:
+    """Crushing tests: load against platen displacement, one line per specimen.
+
+    ``curves`` maps a label to ``(displacement [m], force [N])``; ``peaks`` (optional)
+    gives the crushing points ``(displacements, loads)`` of every specimen, marked
+    as circles.  Displacements are shown in mm."""
+    where = "plot_force_displacement"
+    scale = {"N": 1.0, "kN": 1e-3, "MN": 1e-6}.get(force_unit)
+    if scale is None:
+        raise ValueError(f"{where}: force_unit must be one of N, kN, MN, got {force_unit!r}")
+    data = {label: _columns(where, f"curve {label!r}", u=c[0], f=c[1]) for label, c in curves.items()}
+    figure, (axes,) = _figure(figsize, dpi)
+    for k, (label, (u, f)) in enumerate(data.items()):
+        axes.plot(1e3 * u, scale * f, color=f"C{k % 10}", label=label, lw=1.0)
+    if peaks is not None:
+        u, f = _columns(where, "peaks", u=peaks[0], f=peaks[1])
+        axes.plot(1e3 * u, scale * f, "o", color="k", markerfacecolor="none", label="crushing load")
+    if title:
+        axes.set_title(title)
+    _finish(axes, "platen displacement [mm]", f"load [{force_unit}]", legend=0 < len(data) <= 12)
     return _save(figure, path)
