@@ -11,8 +11,10 @@ _EXPORTS = {"ClusterTemplate": "clusters", "compact": "clusters", "aggregate": "
             "template": "clusters", "BondLaw": "clusters", "ClusterSet": "clusters",
             "add_clusters": "clusters", "fragments": "clusters", "breakage": "clusters",
             "fragment_sizes": "clusters", "cluster_packing": "clusters",
-            "contract_clusters": "clusters", "MarsalLaw": "marsal", "calibrate": "marsal",
-            "crush_clusters": "marsal", "fit_marsal": "marsal"}
+            "contract_clusters": "clusters", "set_strength": "clusters", "rotation": "clusters",
+            "MarsalLaw": "marsal", "calibrate": "marsal", "crush_clusters": "marsal",
+            "fit_marsal": "marsal", "size_exponent_for": "marsal", "CrushingBatch": "marsal",
+            "crushing_batch": "marsal", "write_material": "marsal", "read_material": "marsal"}
 
 
 def __getattr__(name):

@@ -46,7 +46,7 @@ from ..lab.crushing import specimen_size
 
 __all__ = ["ClusterTemplate", "compact", "aggregate", "template", "BondLaw", "ClusterSet",
            "add_clusters", "fragments", "breakage", "fragment_sizes", "cluster_packing",
-           "contract_clusters", "rotation", "TEMPLATE_KINDS"]
+           "contract_clusters", "rotation", "set_strength", "TEMPLATE_KINDS"]
 
 TEMPLATE_KINDS = ("compact4", "compact5", "ellipse", "polygon")
 
@@ -161,7 +161,8 @@ def aggregate(n: int, dim: int = 2, shape: str = "ellipse", aspect=1.0, vertices
     ``aspect`` may be two ratios), "polygon": a random convex polygon / polyhedron
     of ``vertices`` corners on that ellipse), keeping the ``n`` elements deepest
     inside.  ``jitter``: radii shrunk by up to this fraction at random (polydisperse
-    elements; the bonds then bridge gaps up to it)."""
+    elements): neighbours are then up to ``2 jitter / (1 - jitter)`` of the smaller
+    radius apart, so their bonds need a :class:`BondLaw` ``gap`` of at least that."""
     from ..generate.psd import as_rng
 
     rng = as_rng(rng)
@@ -317,6 +318,22 @@ def _install(world, i, j, ri, rj, law: BondLaw, sigma_c):
            "prm": prm, "st": np.zeros((k, bondlib.state_size(world.dim))),
            "t_break": np.zeros(k), "x_break": np.zeros((k, world.dim))}
     world._install_bonds({key: np.concatenate([old[key], new[key]]) for key in new})
+
+
+def set_strength(world, cs: ClusterSet, law: BondLaw):
+    """Give the clusters' bonds the strengths of ``law`` at their cluster's size
+    (tensile ``sigma_c(d)``, cohesion ``cohesion_ratio x sigma_c(d)``) and make
+    ``law`` the set's; stiffness, radius and state stay.  For calibration loops that
+    restore one World (``load_state``) instead of building a new one."""
+    if world.B is None or not len(cs.bond_cluster):
+        raise ValueError("set_strength: the clusters have no bonds")
+    d = world.B.to_numpy()
+    own = np.flatnonzero(cs.bond_cluster >= 0)
+    sigma = law.strength(cs.sizes[cs.bond_cluster[own]])
+    d["prm"][own, bondlib.S_1] = sigma
+    d["prm"][own, bondlib.S_2] = law.cohesion_ratio * sigma
+    world._install_bonds(d)
+    cs.law = law
 
 
 # ---------------------------------------------------------------------- bookkeeping

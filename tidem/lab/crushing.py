@@ -18,7 +18,9 @@ the statistics of a whole batch:
 
 Crushing load (the criterion, :class:`PeakDrop`): the largest load before the
 first *major* drop, a fall of at least ``drop`` (a fraction) below the running
-peak once that peak exceeds ``min_load``.  The displacement at crushing is the
+peak once that peak exceeds ``min_load`` and was reached after the platens had
+closed ``min_strain`` of the specimen's height (so the first touches of a specimen
+settling between them do not count).  The displacement at crushing is the
 platen closure beyond the specimen's initial height at that peak.
 
 Quasi-static: the closing speed is given as a fraction ``speed_ratio`` of the
@@ -52,25 +54,32 @@ __all__ = ["PeakDrop", "crushing_load", "Station", "Layout", "arrange", "Crushin
 class PeakDrop:
     """Crushing = the first fall of the load by ``drop`` (a fraction) below its
     running peak, counted only once that peak exceeds ``min_load`` (N; noise,
-    rattling fragments).  The crushing load is that peak."""
+    rattling fragments) and came after a platen closure of ``min_strain`` x the
+    specimen's height.  The crushing load is that peak."""
 
     drop: float = 0.3
     min_load: float = 0.0
+    min_strain: float = 1e-3
 
     def __post_init__(self):
         if not 0.0 < self.drop < 1.0:
             raise ValueError(f"PeakDrop: drop must be in (0, 1), got {self.drop}")
         if not self.min_load >= 0.0:
             raise ValueError(f"PeakDrop: min_load must be >= 0, got {self.min_load}")
+        if not 0.0 <= self.min_strain < 1.0:
+            raise ValueError(f"PeakDrop: min_strain must be in [0, 1), got {self.min_strain}")
 
-    def dropped(self, peak: float, load: float) -> bool:
-        return peak > self.min_load and peak > 0.0 and load <= (1.0 - self.drop) * peak
+    def dropped(self, peak: float, load: float, peak_strain: float = math.inf) -> bool:
+        return (peak > self.min_load and peak > 0.0 and peak_strain >= self.min_strain
+                and load <= (1.0 - self.drop) * peak)
 
 
-def crushing_load(displacement, force, criterion: PeakDrop | None = None) -> dict:
+def crushing_load(displacement, force, criterion: PeakDrop | None = None,
+                  height: float | None = None) -> dict:
     """Crushing load of one force-displacement curve by ``criterion``: ``load``,
     ``displacement`` at it, ``index`` of the peak sample and ``crushed`` (False:
-    no major drop, the largest load is given)."""
+    no major drop, the largest load is given).  ``height``: the specimen's, for the
+    criterion's ``min_strain`` (None: not applied)."""
     crit = criterion or PeakDrop()
     u = np.asarray(displacement, float)
     f = np.asarray(force, float)
@@ -81,7 +90,7 @@ def crushing_load(displacement, force, criterion: PeakDrop | None = None) -> dic
     for k, load in enumerate(f):
         if load > peak:
             peak, k_peak = float(load), k
-        elif crit.dropped(peak, load):
+        elif crit.dropped(peak, load, math.inf if height is None else u[k_peak] / height):
             return {"load": peak, "displacement": float(u[k_peak]), "index": k_peak, "crushed": True}
     k_peak = int(np.argmax(f))
     return {"load": float(f[k_peak]), "displacement": float(u[k_peak]), "index": k_peak,
@@ -157,14 +166,14 @@ def _row(parts: list, axis: int, gap: float) -> tuple:
 
 
 def arrange(specimens: list, dim: int, axis: int | None = None, spacing: float = 0.5,
-            station_tolerance: float = 0.15, part_gap: float = 0.1) -> Layout:
+            station_tolerance: float | None = 0.15, part_gap: float = 0.1) -> Layout:
     """Lay specimens out for one batch run.
 
     ``specimens``: one entry per specimen, ``(x, r)`` (element centres, radii, any
     origin) or a list of such parts loaded together (Marsal's three-particle test:
     three stones of about one size, ``part_gap`` x their size apart).  Specimens whose
     heights lie within ``station_tolerance`` of the station's smallest share a
-    station; neighbours in a row, and stations, are ``spacing`` x the larger height
+    station (None: every specimen has its own, so each platen's force is its load); neighbours in a row, and stations, are ``spacing`` x the larger height
     apart, so fragments of one never reach another."""
     axis = dim - 1 if axis is None else int(axis)
     if not 0 <= axis < dim:
@@ -208,7 +217,8 @@ def arrange(specimens: list, dim: int, axis: int | None = None, spacing: float =
         cursor += spacing * hmax        # a station's gap: its own spacing plus one more
 
     for m in order.tolist():
-        if current and heights[m] > (1.0 + station_tolerance) * heights[current[0]]:
+        if current and (station_tolerance is None
+                        or heights[m] > (1.0 + station_tolerance) * heights[current[0]]):
             close_station(current)
             current = []
         current.append(m)
@@ -237,13 +247,16 @@ class CrushingTest:
     3); the load per body is the total / members.  ``sample_every``: steps between
     load samples.  ``max_strain``: a station stops after closing this fraction of its
     height; ``max_steps``: of the whole run.  ``clearance``: initial platen gap beyond
-    the station height, as a fraction of it."""
+    the station height, as a fraction of it.  ``thickness`` (2D only): the loads of
+    disks are forces per metre of thickness; a number (m) multiplies them by it, and
+    ``"size"`` by each specimen's size d, i.e. a stone taken as a slab as thick as it
+    is wide, whose load is a force in N as Marsal's (:mod:`tidem.breakage.marsal`)."""
 
     def __init__(self, world, specimens: list, layout: Layout | None = None,
                  speed: float | None = None, speed_ratio: float = 1e-4, platen_material=0,
                  criterion: PeakDrop | None = None, members=None, sample_every: int = 20,
                  max_strain: float = 0.5, max_steps: int = 2_000_000, clearance: float = 0.002,
-                 axis: int | None = None):
+                 axis: int | None = None, thickness=None):
         self.world = w = world
         if not specimens:
             raise ValueError("CrushingTest: no specimens")
@@ -269,6 +282,7 @@ class CrushingTest:
         x, r = w.positions, w.radii
         self.heights = np.array([specimen_height(x[s], r[s], self.axis) for s in self.specimens])
         self.sizes = np.array([specimen_size(x[s], r[s]) for s in self.specimens])
+        self.thickness = self._thickness(thickness)
         self.owner = np.full(w.n, -1, np.int64)
         for k, ids in enumerate(self.specimens):
             if np.any(self.owner[ids] >= 0):
@@ -285,6 +299,16 @@ class CrushingTest:
         self.platens = [self._add_platens(st, platen_material) for st in self.stations]
         # one specimen per station: the platen's own force is the specimen's load
         self._per_wall = all(len(st.members) == 1 for st in self.stations)
+        self.reset()
+
+    def reset(self):
+        """Forget the samples and set the platens closing again: after
+        ``world.load_state`` of a state saved before :meth:`run`, the same specimens
+        (e.g. with other bond strengths) are crushed anew, without a new World."""
+        e = np.eye(self.world.dim)[self.axis]
+        for b, t in self.platens:
+            self.world.set_wall_velocity(b, velocity=0.5 * self.speed * e)
+            self.world.set_wall_velocity(t, velocity=-0.5 * self.speed * e)
         self.rows: list = []
         self.peak = np.full(len(self.specimens), -math.inf)
         self.peak_u = np.zeros(len(self.specimens))
@@ -294,6 +318,21 @@ class CrushingTest:
         self.start_step = None
 
     # ------------------------------------------------------------------ set-up
+    def _thickness(self, thickness) -> np.ndarray:
+        """The factor that turns each specimen's load into the reported one."""
+        n = len(self.specimens)
+        if thickness is None:
+            return np.ones(n)
+        if self.world.dim != 2:
+            raise ValueError("CrushingTest: thickness is for 2D (disks) only")
+        if isinstance(thickness, str):
+            if thickness != "size":
+                raise ValueError(f"CrushingTest: thickness must be a length or 'size', got {thickness!r}")
+            return self.sizes.copy()
+        if not (isinstance(thickness, (int, float)) and thickness > 0):
+            raise ValueError(f"CrushingTest: thickness must be > 0, got {thickness!r}")
+        return np.full(n, float(thickness))
+
     def _wave_speed(self) -> float:
         """c = d_e / t_c: one element diameter per critical time (contacts and bonds)."""
         ids = np.concatenate(self.specimens)
@@ -362,7 +401,7 @@ class CrushingTest:
             total = np.zeros(len(self.specimens))
             for s, (b, t) in enumerate(self.platens):
                 total[self.stations[s].members[0]] = 0.5 * (f[t] - f[b])
-            return total / self.members
+            return total * self.thickness / self.members
         cf = w.contact_forces(walls=True)
         spec = self.owner[cf["wall_particle"].astype(np.int64)]
         wall = cf["wall"].astype(np.int64)
@@ -372,19 +411,21 @@ class CrushingTest:
         sign = np.where(top[wall], 1.0, -1.0)
         ok = spec >= 0
         total = np.bincount(spec[ok], weights=0.5 * sign[ok] * fa[ok], minlength=len(self.specimens))
-        return total / self.members
+        return total * self.thickness / self.members
 
-    def _sample(self):
+    def _sample(self, start: bool = False):
         w = self.world
         gap = self.gaps()[self.station_of]
         u = np.maximum(0.0, self.heights - gap)
-        f = self.loads()
+        # at the start the platens are clear of the specimens (and the wall forces of a
+        # restored World are those of the step before the restore)
+        f = np.zeros(len(self.specimens)) if start else self.loads()
         self.rows.append((w.step_count, w.time, u, f))
         live = ~self.crushed & self.running[self.station_of]
         up = live & (f > self.peak)
         self.peak[up], self.peak_u[up], self.peak_step[up] = f[up], u[up], w.step_count
         for k in np.flatnonzero(live & ~up):
-            if self.criterion.dropped(self.peak[k], f[k]):
+            if self.criterion.dropped(self.peak[k], f[k], self.peak_u[k] / self.heights[k]):
                 self.crushed[k] = True
         strain = 1.0 - self.gaps() / np.array([st.height for st in self.stations])
         for s, st in enumerate(self.stations):
@@ -402,7 +443,7 @@ class CrushingTest:
         the outputs in ``out`` (if given) and returns :meth:`summary`."""
         w = self.world
         self.start_step = w.step_count
-        self._sample()
+        self._sample(start=True)
         while self.running.any() and w.step_count - self.start_step < self.max_steps:
             w.run(steps=self.sample_every)
             self._sample()
@@ -432,7 +473,8 @@ class CrushingTest:
         h = self.history()
         load, disp = np.zeros(len(self.specimens)), np.zeros(len(self.specimens))
         for k in range(len(self.specimens)):
-            res = crushing_load(h["displacement"][:, k], h["force"][:, k], self.criterion) \
+            res = crushing_load(h["displacement"][:, k], h["force"][:, k], self.criterion,
+                                self.heights[k]) \
                 if len(h["step"]) else {"load": 0.0, "displacement": 0.0}
             load[k], disp[k] = res["load"], res["displacement"]
         return {"size": self.sizes, "height": self.heights, "station": self.station_of,
@@ -446,7 +488,8 @@ class CrushingTest:
                 "crushed": int(res["crushed"].sum()), "speed": self.speed,
                 "wave_speed": self.wave_speed, "speed_ratio": self.speed / self.wave_speed,
                 "dt": w.dt, "steps": w.step_count - (self.start_step or 0),
-                "criterion": {"drop": self.criterion.drop, "min_load": self.criterion.min_load},
+                "criterion": {"drop": self.criterion.drop, "min_load": self.criterion.min_load,
+                              "min_strain": self.criterion.min_strain},
                 "crushing_load_mean": float(np.mean(res["crushing_load"])),
                 "crushing_load_std": float(np.std(res["crushing_load"])),
                 "results": {k: np.asarray(v).tolist() for k, v in res.items()}}
