@@ -65,7 +65,19 @@ def _kpa(values) -> str:
     return ", ".join(f"{v / 1e3:g}" for v in values) + " kPa"
 
 
+def _describe_crushing(case: dict) -> str:
+    t, cl = case["test"], case["test"]["cluster"]
+    sizes = ", ".join(f"{1e2 * d:g}" for d in t["sizes"])
+    m = t["marsal"]
+    law = f", calibrated on P = {m['eta']:g} d^{m['exponent']:g}" if m["eta"] is not None else ""
+    return (f"{case['name']} ({case['dim']}D crushing test, {cl['kind']} clusters"
+            f"{'' if cl['kind'].startswith('compact') else ' of ' + str(cl['elements'])}, "
+            f"{t['per_size']} per size at d = {sizes} cm{law})")
+
+
 def _describe_lab(case: dict) -> str:
+    if case["test"]["type"] == "crushing":
+        return _describe_crushing(case)
     sp, t = case["specimen"], case["test"]
     size = " x ".join(f"{v:g}" for v in sp["size"])
     dense = f"porosity {sp['porosity']:g}" if sp["porosity"] is not None else f"{sp['count']} particles"
@@ -123,7 +135,7 @@ def _lab_result(row: dict) -> str:
     parts = [f"{key} {fmt(row[key])}" for key, fmt in (
         ("q_peak", lambda v: f"{v / 1e3:.4g} kPa"), ("phi_peak_deg", lambda v: f"{v:.3g} deg"),
         ("E50", lambda v: f"{v / 1e6:.4g} MPa"), ("Es", lambda v: f"{v / 1e6:.4g} MPa"),
-        ("E_ur", lambda v: f"{v / 1e6:.4g} MPa"))
+        ("E_ur", lambda v: f"{v / 1e6:.4g} MPa"), ("crushing_load", lambda v: f"{v / 1e3:.4g} kN"))
         if row.get(key) is not None]
     return f"{row['run']}: " + ", ".join(parts) if parts else row["run"]
 
@@ -133,6 +145,8 @@ def _lab_done(s: dict, out) -> str:
     env = s.get("envelope") or {}
     if env.get("points", 0) > 1:
         runs += f"; envelope c = {env['c'] / 1e3:.3g} kPa, phi = {env['phi_deg']:.3g} deg"
+    if s.get("fit"):
+        runs += f"; P = {s['fit']['eta']:.4g} d^{s['fit']['exponent']:.3g}"
     return (f"done: {s['case']}: {s['test']} test, {s['n_particles']} particles, {s['steps']} steps "
             f"in {s['wall_seconds']:.1f} s; {runs}; outputs in {out}")
 

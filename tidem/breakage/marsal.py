@@ -107,7 +107,8 @@ def crushing_batch(templates, sizes, law: C.BondLaw, material: dict, dim: int = 
                    per_size: int = 1, rotate: bool = False, rng=None, speed_ratio: float = 2e-4,
                    criterion=None, thickness=None, arch=None, local_damping: float = 0.7,
                    dt_safety: float = 0.2, platen_material: dict | None = None,
-                   sample_every: int = 20, max_strain: float = 0.5, three_stones: bool = False):
+                   sample_every: int = 20, max_strain: float = 0.5, three_stones: bool = False,
+                   after_crush: float = 0.0):
     """A World holding ``per_size`` clusters of every size (templates taken in turn,
     turned at random with ``rotate``), each between its own platens, ready to crush.
 
@@ -159,7 +160,7 @@ def crushing_batch(templates, sizes, law: C.BondLaw, material: dict, dim: int = 
     members = [np.concatenate(cs.members[s * bodies:(s + 1) * bodies]) for s in range(len(specs))]
     test = CrushingTest(w, members, layout=layout, speed_ratio=speed_ratio, criterion=criterion,
                         members=bodies, thickness=thickness, platen_material=platen,
-                        sample_every=sample_every, max_strain=max_strain)
+                        sample_every=sample_every, max_strain=max_strain, after_crush=after_crush)
     if thickness == "size":     # the size of a stone, not of the three side by side
         test.thickness = np.repeat(sizes, per_size)
     return CrushingBatch(w, cs, test, w.state(), layout)

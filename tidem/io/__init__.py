@@ -13,7 +13,7 @@ from .checkpoint import (
 from .history import HistoryWriter, read_history
 from .lab_schema import LAB_CASE_SCHEMA, is_lab_case
 from .plots import (
-    plot_force_displacement, plot_hysteresis, plot_mohr_circles, plot_oedometer,
+    plot_force_displacement, plot_hysteresis, plot_marsal, plot_mohr_circles, plot_oedometer,
     plot_plastic_strain, plot_stress_ratio,
     plot_triaxial, plot_xy,
 )
@@ -33,6 +33,7 @@ __all__ = [
     "HistoryWriter", "read_history",
     "plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
     "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement",
+    "plot_marsal",
     "progress", "NullProgress",
     "REQUIRED", "Any", "CaseError", "ListOf", "OneOf", "Open", "Param", "Section", "Union", "Vector",
     "validate", "schema_docs", "set_by_path", "apply_overrides", "deep_merge", "parse_override",

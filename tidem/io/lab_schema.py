@@ -20,13 +20,16 @@ import difflib
 
 from .case_schema import MATERIAL, PSD
 from .schema import (
-    NON_NEGATIVE, POSITIVE, Any, CaseError, Context, ListOf, Open, Param, Section,
+    NON_NEGATIVE, POSITIVE, Any, CaseError, Context, ListOf, Node, Open, Param, Section,
     Union, Vector, exactly_one_of, show,
 )
 
-__all__ = ["LAB_CASE_SCHEMA", "LAB_TESTS", "OneOrMany", "is_lab_case", "TEST_SHAPES"]
+__all__ = ["LAB_CASE_SCHEMA", "LAB_TESTS", "OWN_SPECIMENS", "OneOrMany", "Optional", "is_lab_case",
+           "TEST_SHAPES"]
 
-LAB_TESTS = ("biaxial", "triaxial", "triaxial_cube", "oedometer", "cyclic_triaxial")
+LAB_TESTS = ("biaxial", "triaxial", "triaxial_cube", "oedometer", "cyclic_triaxial", "crushing")
+# tests that make their own specimens (no specimen: section)
+OWN_SPECIMENS = ("crushing",)
 
 # the specimen shapes each test accepts; the first is the default
 TEST_SHAPES = {"biaxial": ("box",), "triaxial": ("cylinder",), "triaxial_cube": ("box",),
@@ -70,6 +73,38 @@ def _increasing_pair(key: str):
     return rule
 
 
+def _both_or_neither(a: str, b: str):
+    def rule(values: dict, path: str, ctx: Context) -> None:
+        if (values[a] is None) != (values[b] is None):
+            raise CaseError(_child(path, a if values[a] is None else b), f"give both {a} and {b}, or neither")
+    return rule
+
+
+class Optional(Node):
+    """A section that may be left out (then None); rules of the enclosing section
+    say when it is needed."""
+
+    default = None
+
+    def __init__(self, node: Node):
+        self.node, self.doc = node, node.doc
+
+    def validate(self, value, path: str, ctx: Context):
+        return None if value is None else self.node.validate(value, path, ctx)
+
+    def default_value(self, ctx: Context, path: str = ""):
+        return None
+
+    def expected(self) -> str:
+        return self.node.expected()
+
+    def type_name(self) -> str:
+        return self.node.type_name()
+
+    def doc_rows(self, path: str) -> list:
+        return self.node.doc_rows(path)
+
+
 def _q_range(values: dict, path: str, ctx: Context) -> None:
     q_min, q_max = values["q_min"], values["q_max"]
     if (q_min is None) != (q_max is None):
@@ -86,8 +121,21 @@ def _unload_before_the_end(values: dict, path: str, ctx: Context) -> None:
                         f"{show(at)} must be below max_strain {show(values['max_strain'])}")
 
 
+def _specimen_for_the_test(values: dict, path: str, ctx: Context) -> None:
+    """Every test but those that make their own specimens needs ``specimen:``."""
+    kind, given = values["test"]["type"], values["specimen"] is not None
+    if kind in OWN_SPECIMENS and given:
+        raise CaseError("specimen", f"a {kind} test makes its own specimens (test.sizes, "
+                                    "test.cluster); leave specimen out")
+    if kind not in OWN_SPECIMENS and not given:
+        raise CaseError("specimen", f"required key missing; expected {SPECIMEN.expected()}")
+
+
 def _resolve_material_names(values: dict, path: str, ctx: Context) -> None:
     names = [m["name"] for m in values["materials"]]
+    if values["specimen"] is None:
+        _resolve_test_materials(values["test"], names)
+        return
     specimen = values["specimen"]
     for key, default in (("material", names[0]), ("wall_material", None)):
         name = specimen[key]
@@ -102,10 +150,24 @@ def _resolve_material_names(values: dict, path: str, ctx: Context) -> None:
                                                   "their own (or leave it unset)")
 
 
+def _resolve_test_materials(test: dict, names: list) -> None:
+    """A test with its own specimens names its materials in ``test``."""
+    for key, default in (("material", names[0]), ("platen_material", None)):
+        name = test.get(key)
+        if name is None:
+            test[key] = default
+        elif name not in names:
+            close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
+            raise CaseError(f"test.{key}", f"unknown material {name!r}; defined: {', '.join(names)}"
+                            + (f"; did you mean {close[0]!r}?" if close else ""))
+
+
 def _specimen_fits_test(values: dict, path: str, ctx: Context) -> None:
     """Shape from the test when ``auto``; the size has one entry per axis (box) or is
     [diameter, height] (cylinder)."""
     kind, specimen = values["test"]["type"], values["specimen"]
+    if specimen is None:
+        return
     shapes = TEST_SHAPES[kind]
     if values["dim"] == 2:
         shapes = tuple(s for s in shapes if s == "box")
@@ -290,6 +352,69 @@ TEST = Union({
     }, dims=(3,), rules=[_q_range],
         doc="cyclic triaxial loading between q_min and q_max at constant P "
             "(seed 003 §2.4; tidem.lab.cyclic.Cyclic)"),
+    "crushing": Section({
+        "sizes": OneOrMany(Param(float, bounds=POSITIVE), min_items=1, unit="m",
+                           default=[0.025, 0.05, 0.1],
+                           doc="stone sizes d (circumscribed diameters); Marsal's: 2.5, 5 and 10 cm"),
+        "per_size": Param(int, 1, bounds=(1, None), doc="clusters crushed at each size"),
+        "cluster": Section({
+            "kind": Param(str, "polygon", choices=("compact4", "compact5", "ellipse", "polygon"),
+                          doc="template: seed 004 Fig. 3's 4- or 5-element shapes, or a packing "
+                              "clipped to an ellipse or a random convex polygon (polyhedron)"),
+            "elements": Param(int, 12, bounds=(2, None), doc="elements of a generated (ellipse, polygon) cluster"),
+            "templates": Param(int, 1, bounds=(1, None),
+                               doc="different generated templates, used in turn (same at every size)"),
+            "jitter": Param(float, 0.1, bounds=(0, Open(0.5)),
+                            doc="element radii shrunk by up to this fraction at random (breaks the "
+                                "lattice's symmetry, so a cluster breaks by its geometry, not by round-off)"),
+            "aspect": Param(float, 1.0, bounds=(1, None), doc="elongation of the ellipse or polygon"),
+            "vertices": Param(int, 7, bounds=(3, None), doc="corners of a polygon (polyhedron: points of its hull)"),
+            "rotate": Param(bool, False, doc="turn every cluster at random (else all alike, as templates)"),
+        }, doc="the clusters (tidem.breakage.clusters)"),
+        "bond": Section({
+            "modulus": Param(float, bounds=POSITIVE, unit="Pa",
+                             doc="bond modulus E_b: kn = E_b / (R1 + R2) per unit area"),
+            "tensile_strength": Param(float, bounds=POSITIVE, unit="Pa",
+                                      doc="sigma_ref: tensile strength of the bonds of a cluster of size d_ref "
+                                          "(with marsal: the first guess)"),
+            "d_ref": Param(float, 0.05, bounds=POSITIVE, unit="m", doc="reference size of the strength law"),
+            "size_exponent": Param(float, 0.0,
+                                   doc="beta of sigma_c = sigma_ref (d / d_ref)^beta (with marsal: found)"),
+            "cohesion_ratio": Param(float, 1.0, bounds=POSITIVE, doc="bond cohesion / tensile strength"),
+            "friction_angle": Param(float, 0.0, bounds=(0, Open(90)), unit="deg", doc="bond friction angle"),
+            "stiffness_ratio": Param(float, 1.0, bounds=POSITIVE, doc="kn / ks of the bonds"),
+            "radius_multiplier": Param(float, 1.0, bounds=POSITIVE, doc="bond radius / smaller element radius"),
+            "gap": Param(float, None, bounds=NON_NEGATIVE,
+                         doc="pairs within this fraction of the smaller radius are bonded; "
+                             "unset = enough for the jitter"),
+        }, doc="parallel bonds within each cluster (tidem.breakage.clusters.BondLaw)"),
+        "marsal": Section({
+            "eta": Param(float, None, bounds=POSITIVE, doc="eta of P = eta d^lambda (P in N, d in m)"),
+            "exponent": Param(float, None, bounds=(Open(0), None), doc="lambda (Marsal: 1.2 to 1.8)"),
+            "tol_exponent": Param(float, 0.02, bounds=POSITIVE, doc="calibration done when lambda is within this"),
+            "tol_eta": Param(float, 0.05, bounds=POSITIVE, doc="... and eta within this fraction"),
+            "max_rounds": Param(int, 6, bounds=(1, None), doc="crushing rounds at most"),
+        }, doc="calibrate the bond strength on Marsal's law (seed 004 eq. 1) when eta and "
+               "exponent are given (tidem.breakage.marsal)", rules=[_both_or_neither("eta", "exponent")]),
+        "three_stones": Param(bool, False, doc="Marsal's test: three stones of a size between one pair "
+                                               "of platens, the load given per stone"),
+        "thickness": Param(str, "size", choices=("size", "unit"),
+                           doc="2D: disks as slabs as thick as the stone (loads in N), or per metre (N/m)"),
+        "speed_ratio": Param(float, 2e-4, bounds=POSITIVE,
+                             doc="closing speed / wave speed (element diameter per critical time step)"),
+        "drop": Param(float, 0.3, bounds=(Open(0), Open(1)),
+                      doc="a major drop: the load falls this fraction below its peak"),
+        "min_load": Param(float, 0.0, bounds=NON_NEGATIVE, unit="N", doc="peaks below this do not count"),
+        "min_strain": Param(float, 1e-3, bounds=(0, Open(1)),
+                            doc="peaks before the platens closed this fraction of the height do not count"),
+        "max_strain": Param(float, 0.5, bounds=(Open(0), Open(1)), doc="a station stops after closing this"),
+        "after_crush": Param(float, 0.0, bounds=(0, Open(1)),
+                             doc="or this fraction of the height after its specimen crushed (to see fragments)"),
+        "sample_every": Param(int, 20, bounds=(1, None), doc="steps between load samples"),
+        "material": Param(str, None, doc="the clusters' material; unset = the first"),
+        "platen_material": Param(str, None, doc="the platens' material; unset = the clusters'"),
+    }, doc="single-particle crushing of bonded clusters between platens, with Marsal "
+           "calibration (tidem.lab.crushing, tidem.breakage)"),
 }, doc="the lab test")
 
 OUTPUT = Section({
@@ -308,9 +433,9 @@ LAB_CASE_SCHEMA = Section({
     "engine": LAB_ENGINE,
     "materials": ListOf(MATERIAL, min_items=1, unique="name",
                         doc="contact materials (the particles', optionally the walls')"),
-    "specimen": SPECIMEN,
+    "specimen": Optional(SPECIMEN),
     "test": TEST,
     "output": OUTPUT,
     "smoke": Any(default={}, doc="overrides (dotted keys allowed) applied by --smoke for a reduced-size run"),
-}, rules=[_resolve_material_names, _specimen_fits_test])
+}, rules=[_specimen_for_the_test, _resolve_material_names, _specimen_fits_test])
 

@@ -24,7 +24,7 @@ import numpy as np
 from .atomic import atomic_open
 
 __all__ = ["plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
-           "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement"]
+           "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement", "plot_marsal"]
 
 _STRESS_UNITS = {"Pa": 1.0, "kPa": 1e-3, "MPa": 1e-6}
 _BRANCH_COLOURS = {"loading": "C0", "unloading": "C1", "reloading": "C2"}
@@ -300,4 +300,31 @@ def plot_force_displacement(path: str | os.PathLike, curves: Mapping[str, Sequen
     if title:
         axes.set_title(title)
     _finish(axes, "platen displacement [mm]", f"load [{force_unit}]", legend=0 < len(data) <= 12)
+    return _save(figure, path)
+
+
+def plot_marsal(path: str | os.PathLike, sizes, loads, laws: Mapping[str, tuple] | None = None, *,
+                crushed=None, title: str = "", figsize: tuple[float, float] = (6.4, 4.8),
+                dpi: int = 100) -> Path:
+    """Crushing load against stone size on log-log axes (Marsal's plot, seed 004
+    eq. 1): every specimen as a point (hollow where it did not crush: its largest
+    load), and each law of ``laws`` (label -> ``(eta, lambda)``) as the line
+    ``P = eta d^lambda`` over the sizes.  Sizes in cm, loads in kN."""
+    where = "plot_marsal"
+    d, p = _columns(where, "specimens", sizes=sizes, loads=loads)
+    if np.any(d <= 0) or np.any(p <= 0):
+        raise ValueError(f"{where}: sizes and loads must be > 0 on log axes")
+    ok = np.ones(d.shape, bool) if crushed is None else np.asarray(crushed, bool).reshape(d.shape)
+    figure, (axes,) = _figure(figsize, dpi)
+    axes.loglog(1e2 * d[ok], 1e-3 * p[ok], "o", color="k", label="crushing load")
+    if not ok.all():
+        axes.loglog(1e2 * d[~ok], 1e-3 * p[~ok], "o", color="k", markerfacecolor="none",
+                    label="not crushed (largest load)")
+    span = np.geomspace(d.min() / 1.2, d.max() * 1.2, 50)
+    for k, (label, (eta, exponent)) in enumerate((laws or {}).items()):
+        axes.loglog(1e2 * span, 1e-3 * eta * span**exponent, color=f"C{k % 10}",
+                    ls="-" if k == 0 else "--", label=f"{label}: P = {eta:.4g} d^{exponent:.3g}")
+    if title:
+        axes.set_title(title)
+    _finish(axes, "stone size d [cm]", "crushing load P [kN]", legend=True)
     return _save(figure, path)

@@ -8,7 +8,8 @@
 * :mod:`.biaxial`: compression under a servo-held confinement (any specimen), the 2D biaxial test;
 * :mod:`.triaxial`: the 3D triaxial test (cylinder or cube, rigid or soft membrane, unload-reload);
 * :mod:`.oedometer`: confined compression in a rigid ring, load - unload - reload stages;
-* :mod:`.cyclic`: cyclic triaxial loading (seed 003 §2.4: stress level, amplitude, cycles).
+* :mod:`.cyclic`: cyclic triaxial loading (seed 003 §2.4: stress level, amplitude, cycles);
+* :mod:`.crushing`: single-particle (cluster) crushing between platens, Marsal's test.
 
 Samples are made by :mod:`tidem.generate.prep`.
 """
@@ -17,7 +18,9 @@ _EXPORTS = {"Biaxial": "biaxial", "AxialCompression": "biaxial", "LabTest": "pro
             "ProtocolError": "protocol", "consolidation_phase": "protocol", "Servo": "servo",
             "ALPHA": "servo", "BoxSpecimen": "specimen", "CylinderSpecimen": "specimen",
             "Triaxial": "triaxial", "use_membrane": "triaxial", "failure_envelope": "triaxial",
-            "Oedometer": "oedometer", "Cyclic": "cyclic", "cycle_stresses": "cyclic"}
+            "Oedometer": "oedometer", "Cyclic": "cyclic", "cycle_stresses": "cyclic",
+            "CrushingTest": "crushing", "PeakDrop": "crushing", "crushing_load": "crushing",
+            "arrange": "crushing"}
 
 
 def __getattr__(name):

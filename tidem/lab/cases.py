@@ -435,6 +435,10 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
     from ..core import SimulationError
     from .protocol import ProtocolError
 
+    if case["test"]["type"] == "crushing":     # clusters of its own, no sample to prepare
+        from .crushing import run_crushing_case
+
+        return run_crushing_case(case, out_dir, arch=arch, log=log)
     log = log or (lambda message: None)
     t_start = _time.perf_counter()
     out = Path(out_dir)

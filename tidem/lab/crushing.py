@@ -32,6 +32,10 @@ Outputs of :meth:`CrushingTest.run` (``out``): ``history.csv`` (long form: step,
 time, specimen, station, displacement, force), ``results.csv`` (per specimen: size,
 height, crushing load, displacement at crushing, crushed), ``summary.json`` and
 ``force_displacement.png`` (:func:`tidem.io.plots.plot_force_displacement`).
+
+:func:`run_crushing_case` runs the lab case of ``test: {type: crushing}``: bonded
+clusters (:mod:`tidem.breakage.clusters`) at Marsal's sizes, calibrated on his law
+when ``test.marsal`` gives it (:mod:`tidem.breakage.marsal`).
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["PeakDrop", "crushing_load", "Station", "Layout", "arrange", "CrushingTest",
-           "specimen_height", "specimen_size"]
+           "specimen_height", "specimen_size", "run_crushing_case"]
 
 
 # ---------------------------------------------------------------------- criterion
@@ -246,7 +250,8 @@ class CrushingTest:
     ``members``: per specimen, the number of bodies loaded together (Marsal's test:
     3); the load per body is the total / members.  ``sample_every``: steps between
     load samples.  ``max_strain``: a station stops after closing this fraction of its
-    height; ``max_steps``: of the whole run.  ``clearance``: initial platen gap beyond
+    height, or ``after_crush`` x its height after its last specimen crushed (to see
+    the fragments); ``max_steps``: of the whole run.  ``clearance``: initial platen gap beyond
     the station height, as a fraction of it.  ``thickness`` (2D only): the loads of
     disks are forces per metre of thickness; a number (m) multiplies them by it, and
     ``"size"`` by each specimen's size d, i.e. a stone taken as a slab as thick as it
@@ -256,7 +261,7 @@ class CrushingTest:
                  speed: float | None = None, speed_ratio: float = 1e-4, platen_material=0,
                  criterion: PeakDrop | None = None, members=None, sample_every: int = 20,
                  max_strain: float = 0.5, max_steps: int = 2_000_000, clearance: float = 0.002,
-                 axis: int | None = None, thickness=None):
+                 axis: int | None = None, thickness=None, after_crush: float = 0.0):
         self.world = w = world
         if not specimens:
             raise ValueError("CrushingTest: no specimens")
@@ -277,6 +282,9 @@ class CrushingTest:
             raise ValueError(f"CrushingTest: speed_ratio must be > 0, got {speed_ratio}")
         self.sample_every, self.max_steps, self.max_strain = int(sample_every), int(max_steps), max_strain
         self.clearance = float(clearance)
+        if not 0.0 <= after_crush < 1.0:
+            raise ValueError(f"CrushingTest: after_crush must be in [0, 1), got {after_crush}")
+        self.after_crush = float(after_crush)
         self.members = np.ones(len(self.specimens)) if members is None else \
             np.broadcast_to(np.asarray(members, float), (len(self.specimens),)).copy()
         x, r = w.positions, w.radii
@@ -314,6 +322,7 @@ class CrushingTest:
         self.peak_u = np.zeros(len(self.specimens))
         self.peak_step = np.zeros(len(self.specimens), np.int64)
         self.crushed = np.zeros(len(self.specimens), bool)
+        self.crush_u = np.zeros(len(self.specimens))
         self.running = np.ones(len(self.stations), bool)
         self.start_step = None
 
@@ -427,9 +436,12 @@ class CrushingTest:
         for k in np.flatnonzero(live & ~up):
             if self.criterion.dropped(self.peak[k], f[k], self.peak_u[k] / self.heights[k]):
                 self.crushed[k] = True
+                self.crush_u[k] = u[k]
         strain = 1.0 - self.gaps() / np.array([st.height for st in self.stations])
         for s, st in enumerate(self.stations):
-            if self.running[s] and (self.crushed[st.members].all() or strain[s] >= self.max_strain):
+            done = self.crushed[st.members].all() and np.all(
+                u[st.members] >= self.crush_u[st.members] + self.after_crush * self.heights[st.members])
+            if self.running[s] and (done or strain[s] >= self.max_strain):
                 self._stop(s)
 
     def _stop(self, s: int):
@@ -496,6 +508,8 @@ class CrushingTest:
 
     # ------------------------------------------------------------------ output
     def write(self, out, plot: bool = True, curves: int = 12):
+        """history.csv, results.csv, summary.json and (``plot``) force_displacement.png
+        in ``out``."""
         from .. import io as tio
 
         out = Path(out)
@@ -521,13 +535,156 @@ class CrushingTest:
         tio.atomic_write_text(out / "results.csv", buf.getvalue())
         tio.atomic_write_text(out / "summary.json", json.dumps(self.summary(), indent=2) + "\n")
         if plot:
-            try:
-                import matplotlib  # noqa: F401
-            except ImportError:
-                return
-            show = np.linspace(0, len(self.specimens) - 1, min(curves, len(self.specimens))).astype(int)
-            data = {f"#{k} d = {self.sizes[k]:.3g} m": (h["displacement"][:, k], h["force"][:, k])
-                    for k in np.unique(show)}
-            tio.plot_force_displacement(out / "force_displacement.png", data,
-                                        peaks=(res["displacement"], res["crushing_load"]),
-                                        title=f"crushing: {len(self.specimens)} specimens")
+            self.plot(out / "force_displacement.png", curves)
+
+    def plot(self, path, curves: int = 12):
+        """Load against platen displacement of up to ``curves`` specimens, with every
+        specimen's crushing point (skipped without matplotlib)."""
+        from .. import io as tio
+
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            return
+        h, res = self.history(), self.results()
+        show = np.linspace(0, len(self.specimens) - 1, min(curves, len(self.specimens))).astype(int)
+        data = {f"#{k} d = {self.sizes[k]:.3g} m": (h["displacement"][:, k], h["force"][:, k])
+                for k in np.unique(show)}
+        tio.plot_force_displacement(path, data,
+                                    peaks=(res["displacement"], res["crushing_load"]),
+                                    title=f"crushing: {len(self.specimens)} specimens")
+
+
+# ---------------------------------------------------------------------- the lab case
+def _case_batch(case: dict, arch):
+    """The clusters, bond law and crushing batch of a crushing case."""
+    from ..breakage import clusters as C
+    from ..breakage import marsal
+    from .cases import _material_kwargs
+
+    t, dim = case["test"], case["dim"]
+    rng = np.random.default_rng(case["seed"])
+    cl = t["cluster"]
+    options = {"jitter": cl["jitter"], "aspect": cl["aspect"], "vertices": cl["vertices"]}
+    templates = [C.template(cl["kind"], dim, n=cl["elements"], rng=rng, **options)
+                 for _ in range(cl["templates"] if cl["kind"] in ("ellipse", "polygon") else 1)]
+    bond = dict(t["bond"])
+    if bond["gap"] is None:      # jittered neighbours are up to 2 j / (1 - j) of a radius apart
+        j = cl["jitter"] if cl["kind"] in ("ellipse", "polygon") else 0.0
+        bond["gap"] = 2.5 * j / (1.0 - j) + 1e-6
+    law = C.BondLaw(**bond)
+    material = {"name": t["material"], **_material_kwargs(case, t["material"])}
+    platen = None if t["platen_material"] is None else \
+        {"name": t["platen_material"], **_material_kwargs(case, t["platen_material"])}
+    thickness = ("size" if t["thickness"] == "size" else None) if dim == 2 else None
+    criterion = PeakDrop(t["drop"], t["min_load"], t["min_strain"])
+    batch = marsal.crushing_batch(
+        templates, t["sizes"], law, material, dim=dim, per_size=t["per_size"], rotate=cl["rotate"],
+        rng=rng, speed_ratio=t["speed_ratio"], criterion=criterion, thickness=thickness,
+        arch=arch or case["arch"], local_damping=case["engine"]["local_damping"],
+        dt_safety=case["engine"]["dt_safety"], platen_material=platen,
+        sample_every=t["sample_every"], max_strain=t["max_strain"], three_stones=t["three_stones"],
+        after_crush=t["after_crush"])
+    return batch, law, material, thickness, templates
+
+
+def _fragment_snapshot(path, batch):
+    """The clusters after crushing, each fragment in its own colour."""
+    from .. import io as tio
+    from ..breakage import clusters as C
+
+    w = batch.world
+    labels = C.fragments(w, batch.clusters).astype(float)
+    order = np.random.default_rng(0).permutation(int(labels.max()) + 1)   # neighbours apart
+    values = np.where(labels >= 0, order[labels.astype(int).clip(0)], -1.0)
+    lo, hi = batch.layout.domain
+    title = "fragments after crushing (one colour each)"
+    if w.dim == 2:
+        tio.snapshot_2d(path, w.positions, w.radii, values, lo, hi, cmap="viridis",
+                        label="fragment", title=title)
+    else:
+        tio.snapshot_3d(path, w.positions, w.radii, values, lo, hi, view="xz", cmap="viridis",
+                        label="fragment", title=title)
+
+
+def run_crushing_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict:
+    """Run a resolved crushing case (``test.type: crushing``) and write, in ``out_dir``:
+    ``case.resolved.yaml``; ``crushing/`` (the last round's ``history.csv``,
+    ``results.csv``, ``summary.json``); ``force_displacement.png``, ``marsal.png``
+    (loads against size with the fit and the target), ``fragments.png``; with
+    ``test.marsal``, ``calibrated_material.yaml``; and ``summary.json``."""
+    import time as _time
+
+    import yaml
+
+    from .. import __version__
+    from .. import io as tio
+    from ..breakage import marsal
+    from .cases import _has_matplotlib, _jsonable
+
+    log = log or (lambda message: None)
+    t_start = _time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in ("force_displacement.png", "marsal.png", "fragments.png", "calibrated_material.yaml"):
+        (out / name).unlink(missing_ok=True)
+    tio.atomic_write_text(out / "case.resolved.yaml",
+                          "# the case as run: defaults filled, --smoke and --set applied\n"
+                          + yaml.safe_dump(case, sort_keys=False, default_flow_style=None))
+    t, m = case["test"], case["test"]["marsal"]
+    batch, law, material, thickness, _ = _case_batch(case, arch)
+    w = batch.world
+    try:
+        calibration = None
+        if m["eta"] is not None:
+            target = marsal.MarsalLaw(m["eta"], m["exponent"])
+            log(f"{case['name']}: Marsal calibration on P = {target.eta:.4g} d^{target.exponent:g}")
+            calibration = marsal.calibrate(target, None, t["sizes"], law, material, dim=case["dim"],
+                                           thickness=thickness, tol_exponent=m["tol_exponent"],
+                                           tol_eta=m["tol_eta"], max_rounds=m["max_rounds"],
+                                           batch=batch, log=log)
+            law = calibration["law"]
+            marsal.write_material(out / "calibrated_material.yaml", calibration, material)
+        log(f"{case['name']}: crushing {len(batch.test.specimens)} specimens")
+        res = marsal.crush_clusters(batch, law, out=out / "crushing", plot=False)
+        sizes, loads, crushed = res["sizes"], res["loads"], res["crushed"]
+        fit = marsal.fit_marsal(sizes[loads > 0], loads[loads > 0]) \
+            if len(np.unique(sizes[loads > 0])) > 1 else None
+        rows = []
+        for d in np.unique(sizes):
+            on = sizes == d
+            rows.append({"run": f"d_{1e3 * d:g}mm", "size": float(d), "specimens": int(on.sum()),
+                         "crushing_load": float(np.mean(loads[on])), "loads": loads[on].tolist(),
+                         "crushed": int(crushed[on].sum()),
+                         "B_g": float(np.mean(res["breakage"]["broken"][
+                             np.repeat(on, int(batch.test.members.max()))]))})
+        plots = []
+        if case["output"]["plots"] and _has_matplotlib():
+            batch.test.plot(out / "force_displacement.png")
+            plots.append("force_displacement.png")
+            laws = {}
+            if fit is not None:
+                laws["fit"] = (fit.eta, fit.exponent)
+            if calibration is not None:
+                laws["target"] = (calibration["target"].eta, calibration["target"].exponent)
+            tio.plot_marsal(out / "marsal.png", sizes, np.maximum(loads, 1e-300), laws,
+                            crushed=crushed, title=f"{case['name']}: crushing load against size")
+            plots.append("marsal.png")
+        _fragment_snapshot(out / "fragments.png", batch)
+        total = _time.perf_counter() - t_start
+        summary = {"case": case["name"], "test": "crushing", "dim": case["dim"], "n_particles": w.n,
+                   "dt": w.dt, "steps": int(w.step_count), "rounds": batch.rounds,
+                   "specimens": len(batch.test.specimens), "results": rows,
+                   "fit": None if fit is None else fit.as_dict(),
+                   "bond": law.as_dict(), "thickness": thickness,
+                   "marsal": None if calibration is None else {
+                       "target": calibration["target"].as_dict(), "fit": calibration["fit"].as_dict(),
+                       "converged": calibration["converged"], "rounds": calibration["rounds"]},
+                   "crushing": res["summary"], "plots": plots,
+                   "wall_seconds": round(total, 3), "timings": {"total_s": round(total, 3)},
+                   "arch": w.arch, "tidem_version": __version__}
+        summary = _jsonable(summary)
+        tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+        return summary
+    finally:
+        batch.destroy()
