@@ -14,10 +14,12 @@ from PIL import Image
 from tidem import cli
 from tidem.cases import builtin_cases, load_case, resolve_case_path
 from tidem.io import read_history
-from tidem.io.lab_schema import LAB_CASE_SCHEMA, TEST_SHAPES
+from tidem.io.lab_schema import LAB_CASE_SCHEMA, OWN_SPECIMENS, TEST_SHAPES
 from tidem.lab.cases import RENAMES, RUNNER_KEYS, TEST_CLASSES, plan_runs
 
-LAB_CASES = [name for name in builtin_cases() if "test" in load_case(name)]
+# the tests that prepare a sample (a crushing test makes its own specimens: test_crushing_case.py)
+LAB_CASES = [name for name in builtin_cases()
+             if "test" in load_case(name) and load_case(name)["test"]["type"] not in OWN_SPECIMENS]
 EXPECTED = {"biaxial_2d": "biaxial", "triaxial_3d": "triaxial", "triaxial_cube_3d": "triaxial_cube",
             "oedometer_3d": "oedometer", "cyclic_triaxial_3d": "cyclic_triaxial"}
 PLOTS = {"biaxial": {"q_eps1.png", "stress_ratio.png", "mohr.png"},
