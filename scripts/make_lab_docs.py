@@ -43,7 +43,9 @@ REDUCED = {
 
 
 def lab_cases() -> list[str]:
-    return [name for name in builtin_cases() if "test" in load_case(name)]
+    # the crushing test's figures are made by scripts/make_crushing_docs.py
+    return [name for name in builtin_cases()
+            if "test" in load_case(name) and load_case(name)["test"]["type"] != "crushing"]
 
 
 def run_one(name: str, size: str, work: Path) -> dict:
