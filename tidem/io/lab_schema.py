@@ -133,32 +133,26 @@ def _specimen_for_the_test(values: dict, path: str, ctx: Context) -> None:
 
 def _resolve_material_names(values: dict, path: str, ctx: Context) -> None:
     names = [m["name"] for m in values["materials"]]
-    if values["specimen"] is None:
-        _resolve_test_materials(values["test"], names)
+    if values["specimen"] is None:    # a test with its own specimens names them in test:
+        _name_materials(values["test"], "test", ("material", "platen_material"), names)
         return
     specimen = values["specimen"]
-    for key, default in (("material", names[0]), ("wall_material", None)):
-        name = specimen[key]
-        if name is None:
-            specimen[key] = default
-        elif name not in names:
-            close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
-            raise CaseError(f"specimen.{key}", f"unknown material {name!r}; defined: {', '.join(names)}"
-                            + (f"; did you mean {close[0]!r}?" if close else ""))
+    _name_materials(specimen, "specimen", ("material", "wall_material"), names)
     if specimen["wall_material"] is not None and specimen["wall_material"] == specimen["material"]:
         raise CaseError("specimen.wall_material", "names the particles' material; the walls need "
                                                   "their own (or leave it unset)")
 
 
-def _resolve_test_materials(test: dict, names: list) -> None:
-    """A test with its own specimens names its materials in ``test``."""
-    for key, default in (("material", names[0]), ("platen_material", None)):
-        name = test.get(key)
+def _name_materials(section: dict, path: str, keys: tuple, names: list) -> None:
+    """The particles' material (``keys[0]``, unset = the first) and the walls'
+    (``keys[1]``, may stay unset) of ``section`` must be defined materials."""
+    for key, default in zip(keys, (names[0], None)):
+        name = section[key]
         if name is None:
-            test[key] = default
+            section[key] = default
         elif name not in names:
             close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
-            raise CaseError(f"test.{key}", f"unknown material {name!r}; defined: {', '.join(names)}"
+            raise CaseError(f"{path}.{key}", f"unknown material {name!r}; defined: {', '.join(names)}"
                             + (f"; did you mean {close[0]!r}?" if close else ""))
 
 

@@ -39,7 +39,7 @@ from ..io import CaseError
 from ..io.schema import show
 from . import measures as M
 
-__all__ = ["run_lab_case", "build_sample", "make_test", "plan_runs", "RENAMES", "RUNNER_KEYS",
+__all__ = ["run_lab_case", "write_resolved", "write_summary", "build_sample", "make_test", "plan_runs", "RENAMES", "RUNNER_KEYS",
            "TEST_CLASSES", "COMPRESSION", "class_options", "rate_for_inertial_number"]
 
 # test type -> (module of tidem.lab, class)
@@ -445,9 +445,7 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
     out.mkdir(parents=True, exist_ok=True)
     runs = plan_runs(case)
     _clear_outputs(out, runs)
-    tio.atomic_write_text(out / "case.resolved.yaml",
-                          "# the case as run: defaults filled, --smoke and --set applied\n"
-                          + yaml.safe_dump(case, sort_keys=False, default_flow_style=None))
+    write_resolved(out, case)
     sample, porosity = build_sample(case, arch)
     w = sample.world
     timings = {"build_s": _time.perf_counter() - t_start}
@@ -485,11 +483,23 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
                    "wall_seconds": round(timings["total_s"], 3),
                    "timings": {k: round(v, 3) for k, v in timings.items()},
                    "arch": w.arch, "tidem_version": __version__}
-        summary = _jsonable(summary)
-        tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-        return summary
+        return write_summary(out, summary)
     finally:
         w.destroy()
+
+
+def write_resolved(out: Path, case: dict) -> None:
+    """``case.resolved.yaml``: the case as run, which runs again as it is."""
+    tio.atomic_write_text(out / "case.resolved.yaml",
+                          "# the case as run: defaults filled, --smoke and --set applied\n"
+                          + yaml.safe_dump(case, sort_keys=False, default_flow_style=None))
+
+
+def write_summary(out: Path, summary: dict) -> dict:
+    """``summary.json`` in plain JSON types; returns the summary as written."""
+    summary = _jsonable(summary)
+    tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
 
 
 def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: list) -> dict:

@@ -615,12 +615,10 @@ def run_crushing_case(case: dict, out_dir, arch: str | None = None, log=None) ->
     ``test.marsal``, ``calibrated_material.yaml``; and ``summary.json``."""
     import time as _time
 
-    import yaml
-
     from .. import __version__
     from .. import io as tio
     from ..breakage import marsal
-    from .cases import _has_matplotlib, _jsonable
+    from .cases import _has_matplotlib, write_resolved, write_summary
 
     log = log or (lambda message: None)
     t_start = _time.perf_counter()
@@ -628,9 +626,7 @@ def run_crushing_case(case: dict, out_dir, arch: str | None = None, log=None) ->
     out.mkdir(parents=True, exist_ok=True)
     for name in ("force_displacement.png", "marsal.png", "fragments.png", "calibrated_material.yaml"):
         (out / name).unlink(missing_ok=True)
-    tio.atomic_write_text(out / "case.resolved.yaml",
-                          "# the case as run: defaults filled, --smoke and --set applied\n"
-                          + yaml.safe_dump(case, sort_keys=False, default_flow_style=None))
+    write_resolved(out, case)
     t, m = case["test"], case["test"]["marsal"]
     batch, law, material, thickness, _ = _case_batch(case, arch)
     w = batch.world
@@ -683,8 +679,6 @@ def run_crushing_case(case: dict, out_dir, arch: str | None = None, log=None) ->
                    "crushing": res["summary"], "plots": plots,
                    "wall_seconds": round(total, 3), "timings": {"total_s": round(total, 3)},
                    "arch": w.arch, "tidem_version": __version__}
-        summary = _jsonable(summary)
-        tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-        return summary
+        return write_summary(out, summary)
     finally:
         batch.destroy()
