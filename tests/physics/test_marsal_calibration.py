@@ -49,3 +49,22 @@ def test_calibrated_clusters_crush_on_marsal_law(batch, eta, exponent):
     # every cluster has lost bonds by the time its load dropped
     assert np.array_equal(res["rounds"][-1]["loads"], res["loads"])
     assert (C.breakage(batch.world, batch.clusters)["broken_bonds"] > 0).all()
+
+
+@pytest.mark.slow
+def test_three_stones_carry_the_load_of_one_each(batch, arch):
+    # Marsal's test: three like stones between one pair of platens share the load, so
+    # the load per stone at the first major drop is that of one stone alone (within
+    # 20 %: the three are turned alike but sit at other places under the platens)
+    single = M.crush_clusters(batch, FIRST_GUESS)["loads"][1]          # the 5 cm stone
+    tpl = C.template("polygon", 2, n=12, rng=np.random.default_rng(3), jitter=0.1)
+    three = M.crushing_batch(tpl, [0.05], FIRST_GUESS, MATERIAL, dim=2, thickness="size",
+                             speed_ratio=2e-4, arch=arch, three_stones=True)
+    try:
+        res = M.crush_clusters(three)
+        print(f"[verify] three stones: {res['loads'][0]:.4g} N per stone, one stone {single:.4g} N")
+        assert res["sizes"] == pytest.approx([0.05]) and res["crushed"].all()
+        assert res["loads"][0] == pytest.approx(single, rel=0.2)
+        assert len(three.clusters.members) == 3
+    finally:
+        three.destroy()
