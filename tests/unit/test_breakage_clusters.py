@@ -84,6 +84,12 @@ def test_arrange_gives_each_station_its_own_platens_and_keeps_specimens_apart():
             assert hi[0] < lo2[0] or hi2[0] < lo[0]          # rows apart along x
     assert specimen_height(lay.positions[0], lay.radii[0], 1) == pytest.approx(
         specimen_height(specs[0][0], specs[0][1], 1))
+    assert lay.parts == [[5], [5], [5], [5]]
+    # Marsal's three stones: one specimen of three bodies in a row, apart
+    marsal = arrange([[t.scaled(0.05)] * 3], 2)
+    assert marsal.parts == [[5, 5, 5]]
+    x = marsal.positions[0][:, 0]
+    assert x[:5].max() < x[5:10].min() and x[5:10].max() < x[10:].min()
 
 
 def test_marsal_fit_recovers_a_power_law_and_the_similarity_exponent():

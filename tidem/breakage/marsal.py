@@ -154,8 +154,9 @@ def crushing_batch(templates, sizes, law: C.BondLaw, material: dict, dim: int = 
         platen = w.add_material(props.pop("name", "platen"), **props)
     # the parts of each specimen as separate clusters (bonded within, never across)
     bodies_xr = []
-    for x, r, n_parts in zip(layout.positions, layout.radii, layout.parts):
-        bodies_xr.extend(_split_parts(x, r, n_parts))
+    for x, r, counts in zip(layout.positions, layout.radii, layout.parts):
+        cuts = np.cumsum(counts)[:-1]
+        bodies_xr.extend(zip(np.split(x, cuts), np.split(r, cuts)))
     cs = C.add_clusters(w, bodies_xr, material=0, law=law)
     members = [np.concatenate(cs.members[s * bodies:(s + 1) * bodies]) for s in range(len(specs))]
     test = CrushingTest(w, members, layout=layout, speed_ratio=speed_ratio, criterion=criterion,
@@ -164,25 +165,6 @@ def crushing_batch(templates, sizes, law: C.BondLaw, material: dict, dim: int = 
     if thickness == "size":     # the size of a stone, not of the three side by side
         test.thickness = np.repeat(sizes, per_size)
     return CrushingBatch(w, cs, test, w.state(), layout)
-
-
-def _split_parts(x, r, n_parts: int) -> list:
-    """The ``n_parts`` bodies of a specimen laid out in a row (they are apart):
-    connected components of their touching elements, in order."""
-    if n_parts == 1:
-        return [(x, r)]
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    from ..core.bonds import candidate_pairs
-
-    a, b = candidate_pairs(x, r, 1e-6 * float(r.min()))
-    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(len(r), len(r)))
-    k, labels = connected_components(g, directed=False)
-    if k != n_parts:
-        raise ValueError(f"crushing_batch: a specimen's {n_parts} stones are not {n_parts} "
-                         f"separate bodies ({k} found)")
-    return [(x[labels == j], r[labels == j]) for j in np.unique(labels)]
 
 
 def crush_clusters(batch: CrushingBatch, law: C.BondLaw | None = None, out=None,

@@ -131,8 +131,8 @@ class Station:
 @dataclass
 class Layout:
     """Where :func:`arrange` put each specimen: ``positions`` / ``radii`` (one array
-    per specimen, in world coordinates), ``parts`` (how many separate bodies each
-    specimen has: 3 for Marsal's test), the ``stations`` and a ``domain`` (lo, hi)
+    per specimen, in world coordinates), ``parts`` (the element count of each body of
+    a specimen, in order: three for Marsal's test), the ``stations`` and a ``domain`` (lo, hi)
     that holds them with room for the platens."""
 
     positions: list
@@ -196,7 +196,7 @@ def arrange(specimens: list, dim: int, axis: int | None = None, spacing: float =
         x, r = _row(parts, axis, part_gap * size)
         built.append((x, r))
         heights.append(specimen_height(x, r, axis))
-        nparts.append(len(parts))
+        nparts.append([len(r) for _, r in parts])
     h_axis = 0 if axis != 0 else 1
     order = np.argsort(heights, kind="stable")
     stations, cursor = [], 0.0
