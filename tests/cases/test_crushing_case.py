@@ -46,7 +46,8 @@ def test_bad_crushing_input_is_one_line_naming_the_key(argv, fragment, capsys):
 @pytest.mark.slow
 def test_crushing_smoke_run_writes_every_output(tmp_path, capsys):
     code, stdout, _ = run(["run", NAME, "--smoke", "--out", str(tmp_path)], capsys)
-    assert code == 0 and stdout.startswith(f"done: {NAME}: crushing test, 36 particles")
+    # (the first run of a process also prints the backend's banner)
+    assert code == 0 and stdout.splitlines()[-1].startswith(f"done: {NAME}: crushing test, 36 particles")
     s = json.loads((tmp_path / "summary.json").read_text())
     assert [r["run"] for r in s["results"]] == ["d_25mm", "d_50mm", "d_100mm"]
     assert all(r["crushed"] == 1 and r["crushing_load"] > 0 for r in s["results"])
