@@ -342,7 +342,7 @@ def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True)
     """Run a resolved calibrate case (:mod:`tidem.io.calibrate_schema`): writes
     ``material.yaml``, ``report.md``, the plots and ``calibration.json`` in
     ``out_dir`` (the point cache in ``out_dir/cache``); returns the summary."""
-    from ..lab.cases import _jsonable
+    from ..io import jsonable
     from . import fits
     from .data import read_curves
     from .material import write_material
@@ -389,7 +389,7 @@ def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True)
                "pressure_laws": dependence,
                "simulations": sum(cal.simulations for _, cal in results),
                "executor": executor.name, "wall_seconds": round(time.perf_counter() - t0, 2)}
-    summary = _jsonable(summary)
+    summary = jsonable(summary)
     from ..io import atomic_write_text
 
     atomic_write_text(out / "calibration.json", json.dumps(summary, indent=2) + "\n")

@@ -14,8 +14,8 @@ from .history import HistoryWriter, read_history
 from .jsonable import jsonable
 from .lab_schema import LAB_CASE_SCHEMA, is_lab_case
 from .plots import (
-    plot_calibration_fit, plot_hysteresis, plot_mohr_circles, plot_oedometer, plot_plastic_strain,
-    plot_stress_ratio,
+    plot_calibration_fit, plot_force_displacement, plot_hysteresis, plot_marsal, plot_mohr_circles,
+    plot_oedometer, plot_plastic_strain, plot_stress_ratio,
     plot_triaxial, plot_xy,
 )
 from .progress import NullProgress, progress
@@ -33,8 +33,8 @@ __all__ = [
     "list_checkpoints", "latest_checkpoint", "prune_checkpoints",
     "HistoryWriter", "read_history", "jsonable", "material_kwargs",
     "plot_xy", "plot_triaxial", "plot_calibration_fit", "plot_stress_ratio", "plot_oedometer",
-    "plot_hysteresis",
-    "plot_plastic_strain", "plot_mohr_circles",
+    "plot_hysteresis", "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement",
+    "plot_marsal",
     "progress", "NullProgress",
     "REQUIRED", "Any", "CaseError", "ListOf", "OneOf", "Open", "Param", "Section", "Union", "Vector",
     "validate", "schema_docs", "set_by_path", "apply_overrides", "deep_merge", "parse_override",

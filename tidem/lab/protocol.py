@@ -140,7 +140,7 @@ class LabTest:
                 self._writer = None
         result = self.history()
         if self.out is not None:
-            info = {"test": self.name, "phases": self.phase_log, **_jsonable(self.summary())}
+            info = {"test": self.name, "phases": self.phase_log, **tio.jsonable(self.summary())}
             tio.atomic_write_text(self.out / "summary.json", json.dumps(info, indent=2) + "\n")
         return result
 
@@ -180,7 +180,7 @@ class LabTest:
         if phase.leave is not None:
             phase.leave(self)
         self.phase_log.append({"name": phase.name, "start_step": self.phase_start,
-                               "end_step": w.step_count, "ended": ended, **_jsonable(phase.info)})
+                               "end_step": w.step_count, "ended": ended, **tio.jsonable(phase.info)})
         self.snapshot(tag=phase.name)
 
     def _chunk(self, every: int, phase: Phase) -> int:
@@ -266,19 +266,3 @@ def consolidation_phase(stress: float, tol: float = 0.005, hold_checks: int = 5,
 
     return Phase(name, enter=enter, done=done, max_steps=max_steps, check_every=check_every,
                  info={"stress": stress, "tol": tol, "why": why})
-
-
-def _jsonable(d: dict) -> dict:
-    out = {}
-    for key, val in d.items():
-        if callable(val):
-            continue
-        if isinstance(val, dict):
-            out[key] = _jsonable(val)
-        elif isinstance(val, np.ndarray):
-            out[key] = val.tolist()
-        elif isinstance(val, (np.floating, np.integer)):
-            out[key] = val.item()
-        else:
-            out[key] = val
-    return out
