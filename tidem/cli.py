@@ -72,7 +72,10 @@ def _describe_lab(case: dict) -> str:
     load = {"oedometer": lambda: f"stages {_kpa(t['stages'])}",
             "cyclic_triaxial": lambda: f"P {_kpa([t['pressure']])}, {t['cycles']} cycles"}.get(
         t["type"], lambda: f"sigma3 {_kpa(t['sigma3'])}")()
-    return (f"{case['name']} ({case['dim']}D {t['type']} test, {sp['shape']} {size} m, "
+    g = sp.get("grains")
+    grains = ("" if g is None else f"{g['aspect_ratio']:g}:1 elongated clumps of {g['pebbles']} pebbles, "
+              if g["type"] == "elongated" else f"angular clumps ({g['shape'] or 'default shape'}), ")
+    return (f"{case['name']} ({case['dim']}D {t['type']} test, {sp['shape']} {size} m, {grains}"
             f"{sp['psd']['type']} PSD, {dense}, {load})")
 
 

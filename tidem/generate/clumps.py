@@ -456,3 +456,19 @@ def lens_volume(r1: float, r2: float, d: float) -> float:
         return 4.0 / 3.0 * math.pi * min(r1, r2) ** 3
     poly = d * d + 2 * d * r2 - 3 * r2 * r2 + 2 * d * r1 + 6 * r1 * r2 - 3 * r1 * r1
     return math.pi * (r1 + r2 - d) ** 2 * poly / (12 * d)
+
+
+# ------------------------------------------------------------------ from a case file
+def template_from_spec(spec: dict, dim: int) -> ClumpTemplate:
+    """A template from a case's ``grains`` mapping: ``{type: elongated, aspect_ratio,
+    pebbles}`` or ``{type: angular, shape, core_radius, vertex_radius, irregularity,
+    seed}`` (keys left out or None take the functions' defaults; an angular shape's
+    is a triangle in 2D, a tetrahedron in 3D)."""
+    kind = spec.get("type")
+    args = {k: v for k, v in spec.items() if k != "type" and v is not None}
+    if kind == "elongated":
+        return elongated(args.pop("aspect_ratio", 2.0), args.pop("pebbles", 2), dim=dim, **args)
+    if kind == "angular":
+        args.setdefault("shape", "triangle" if dim == 2 else "tetrahedron")
+        return angular(dim=dim, **args)
+    raise ValueError(f"clump template {kind!r} is not one of elongated, angular")

@@ -231,11 +231,16 @@ def _draw_radii(psd: PSD, volume, dim, rng, count, porosity) -> np.ndarray:
     return psd.sample_volume((1.0 - porosity) * volume, rng, dim)
 
 
-def _fill(region, psd, rng, count, porosity, max_insertion_fraction, max_attempts) -> Packing:
-    """Draw radii for the target, shrink them if too dense for RSA, insert."""
+def _fill(region, psd, rng, count, porosity, max_insertion_fraction, max_attempts,
+          bounding: float = 1.0) -> Packing:
+    """Draw radii for the target, shrink them if too dense for RSA, insert.
+
+    ``bounding``: the inserted spheres have ``bounding`` times the drawn radii (a
+    clump's bounding sphere around its equivalent sphere, :func:`random_box_clumps`);
+    the returned radii are the inserted ones."""
     rng = as_rng(rng)
     dim = region.dim
-    radii = _draw_radii(psd, region.volume, dim, rng, count, porosity)
+    radii = bounding * _draw_radii(psd, region.volume, dim, rng, count, porosity)
     radii = radii[np.argsort(-radii, kind="stable")]  # largest first
     if radii.size and radii[0] > region.max_radius():
         raise ValueError(f"largest radius {radii[0]:.4g} does not fit in the container")
@@ -265,6 +270,69 @@ def random_box(lo, hi, psd: PSD, rng, count=None, porosity=None, dim=None, *,
     ``dim`` defaults to ``len(lo)``.
     """
     return _fill(_make_box(lo, hi, dim), psd, rng, count, porosity, max_insertion_fraction, max_attempts)
+
+
+@dataclass
+class ClumpPacking:
+    """Clumps of one template placed without overlap (:func:`random_box_clumps`).
+
+    positions: (N, dim) centres of mass [m]; scales: (N,) length factor of each
+    clump (``World.add_clumps(scale=...)``); template: the
+    :class:`tidem.generate.clumps.ClumpTemplate`; radius_expansion: as
+    :class:`Packing` (1.0: placed at full size); container_volume: as :class:`Packing`.
+    Orientations are free: each clump lies inside its bounding sphere whatever
+    its orientation (``World.add_clumps`` draws them)."""
+
+    positions: np.ndarray
+    scales: np.ndarray
+    template: object
+    radius_expansion: float = 1.0
+    container_volume: float | None = None
+
+    def __len__(self) -> int:
+        return len(self.scales)
+
+    @property
+    def dim(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def equivalent_radii(self) -> np.ndarray:
+        """Radii of the spheres (disks) of the clumps' volumes (areas)."""
+        return self.scales * self.template.equivalent_radius()
+
+    @property
+    def bounding_radii(self) -> np.ndarray:
+        return self.scales * self.template.bounding_radius
+
+    @property
+    def pebble_radius_max(self) -> float:
+        return float(np.max(self.scales) * np.max(self.template.radii)) if len(self) else 0.0
+
+    @property
+    def porosity(self) -> float:
+        """Porosity of the container (clump volumes: their unions of pebbles)."""
+        return _container_porosity(self.equivalent_radii, self.container_volume, self.dim)
+
+
+def random_box_clumps(lo, hi, template, psd: PSD, rng, count=None, porosity=None, dim=None, *,
+                      max_insertion_fraction=None,
+                      max_attempts=DEFAULT_MAX_ATTEMPTS) -> ClumpPacking:
+    """Random non-overlapping clumps of ``template`` inside the box [lo, hi].
+
+    ``psd`` gives the clumps' equivalent radii (of the sphere, in 2D the disk, of
+    the clump's volume); ``count`` or ``porosity`` as :func:`random_box` (the
+    porosity counts each clump's union of pebbles once).  The clumps' bounding
+    spheres are placed by the random sequential insertion of :func:`random_box`,
+    so no two clumps overlap at any orientation; too dense a target for that
+    returns ``radius_expansion`` > 1 (the clumps are then placed shrunk)."""
+    if template.dim != len(np.atleast_1d(lo)):
+        raise ValueError(f"template is {template.dim}D, the box {len(np.atleast_1d(lo))}D")
+    bounding = template.bounding_radius / template.equivalent_radius()
+    pk = _fill(_make_box(lo, hi, dim), psd, rng, count, porosity, max_insertion_fraction,
+               max_attempts, bounding=bounding)
+    return ClumpPacking(pk.positions, pk.radii / template.bounding_radius, template,
+                        pk.radius_expansion, pk.container_volume)
 
 
 def random_cylinder(center, radius, height, psd: PSD, rng, count=None, porosity=None, *,

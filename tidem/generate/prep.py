@@ -12,6 +12,12 @@
 3. Consolidate isotropically to the confining stress by servo until every wall
    holds it within 0.5 % (seed 003 §2.3).
 
+Clumped samples (rigid clumps of pebbles, :mod:`tidem.generate.clumps`) follow
+the same steps: :func:`random_box_clump_sample` places them at full size by their
+bounding spheres, contraction densifies them (their centres of mass move, the
+clumps keep their size) and the servo consolidates them; porosity and CN count
+grains (a clump's union of pebbles once, contacts between different grains).
+
 Friction is switched off (dense recipe) or kept (loose recipe) while densifying
 and consolidating, and restored afterwards (``World.set_material``); the
 restored sample is consolidated again at the same stress.
@@ -27,7 +33,6 @@ import numpy as np
 from ..cases import GROWTH_MAX_FACTOR, GROWTH_RELAX_STEPS, GrowthPlan
 from .packing import porosity as porosity_from_void_ratio
 from .packing import random_box, random_cylinder
-from .psd import solid_volume
 
 RELAX_STEPS = GROWTH_RELAX_STEPS
 
@@ -63,7 +68,7 @@ class Sample:
     growth: float = 1.0
 
     def porosity(self) -> float:
-        return 1.0 - solid_volume(self.world.radii, self.world.dim) / self.specimen.volume()
+        return 1.0 - _solid_volume(self.world) / self.specimen.volume()
 
     def measure(self) -> dict:
         from ..lab.measures import packing_state
@@ -128,10 +133,15 @@ def _world(dim, lo, hi, material, wall_material, local_damping, dt_safety, arch,
     return w, name, wname
 
 
-def _finish(w, specimen, name, positions, radii):
+def _finish(w, specimen, name, positions, radii, clumps=None, orientation_seed=None):
+    """Add the particles (or the clumps of a ClumpPacking) and the servo."""
     from ..lab.servo import Servo
 
-    w.add_particles(positions, radii, material=name)
+    if clumps is None:
+        w.add_particles(positions, radii, material=name)
+    else:
+        w.add_clumps(clumps.template, clumps.positions, scale=clumps.scales, material=name,
+                     seed=orientation_seed)
     w.enable_servo()   # before the first run: the step kernel is compiled once
     return Sample(world=w, specimen=specimen, servo=Servo(specimen), material=name,
                   friction=w.materials[w.material_id(name)]["friction"])
@@ -179,12 +189,15 @@ def cylinder_sample(positions, radii, base_center, radius: float, height: float,
     return _finish(w, specimen, name, x, r)
 
 
-def _loose_scale(porosity: float, dim: int) -> float:
+def _loose_scale(porosity: float, dim: int, bounding: float = 1.0) -> float:
     """Linear factor of a container in which the solid of ``porosity`` is loose
-    enough to be placed directly (tidem.generate.packing's insertion fraction)."""
+    enough to be placed directly (tidem.generate.packing's insertion fraction);
+    ``bounding``: the placed spheres' radius over the grains' equivalent radius
+    (clumps are placed by their bounding spheres)."""
     from .packing import DEFAULT_INSERTION_FRACTION
 
-    return max(1.0, ((1.0 - porosity) / DEFAULT_INSERTION_FRACTION[dim]) ** (1.0 / dim))
+    fraction = (1.0 - porosity) * bounding**dim
+    return max(1.0, (fraction / DEFAULT_INSERTION_FRACTION[dim]) ** (1.0 / dim))
 
 
 def random_box_sample(psd, lo, hi, porosity: float, rng, material: dict,
@@ -213,6 +226,46 @@ def random_box_sample(psd, lo, hi, porosity: float, rng, material: dict,
     s = box_sample(pk.positions, pk.radii, lo, hi, material, **kwargs)
     s.growth = pk.radius_expansion
     return s
+
+
+def clump_box_sample(packing, lo, hi, material: dict, wall_material: dict | None = None, *,
+                     orientation_seed: int | None = None, local_damping: float = 0.7,
+                     dt_safety: float = 0.2, arch: str | None = None,
+                     axial_axis: int | None = None, margin: float = 0.5,
+                     contact: str = "linear") -> Sample:
+    """:func:`box_sample` for the clumps of a
+    :class:`tidem.generate.packing.ClumpPacking` (``World.add_clumps``, orientations
+    drawn from ``orientation_seed``); the other arguments as :func:`box_sample`."""
+    from ..lab.specimen import BoxSpecimen
+
+    n_pebbles = len(packing) * packing.template.n_pebbles
+    w, name, wname = _world(packing.dim, lo, hi, material, wall_material, local_damping,
+                            dt_safety, arch, packing.pebble_radius_max, n_pebbles, margin, contact)
+    specimen = BoxSpecimen(w, lo, hi, material=wname, axial_axis=axial_axis)
+    return _finish(w, specimen, name, None, None, clumps=packing, orientation_seed=orientation_seed)
+
+
+def random_box_clump_sample(template, psd, lo, hi, porosity: float, rng, material: dict,
+                            **kwargs) -> Sample:
+    """Clumps of ``template`` whose solid volume gives ``porosity`` in the box
+    ``lo``..``hi``; ``psd``: their equivalent radii (of the disk, 3D sphere, of a
+    clump's area, volume).  Placed at full size and random orientations
+    (tidem.generate.packing.random_box_clumps: their bounding spheres by random
+    sequential insertion) in the box enlarged about its centre until they fit
+    loosely, as :func:`random_box_sample`'s contraction method:
+    :func:`densify` / :func:`prepare` with ``method="contraction"`` contract it to
+    ``lo``..``hi`` (clumps cannot grow, so there is no radius expansion).
+    ``kwargs``: those of :func:`clump_box_sample`."""
+    from .packing import random_box_clumps
+
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    c = 0.5 * (lo + hi)
+    k = _loose_scale(porosity, len(lo), template.bounding_radius / template.equivalent_radius())
+    big_lo, big_hi = c + (lo - c) * k, c + (hi - c) * k
+    pk = random_box_clumps(big_lo, big_hi, template, psd, rng,
+                           porosity=1.0 - (1.0 - porosity) / k ** len(lo))
+    kwargs.setdefault("orientation_seed", int(rng.integers(2**31 - 1)))
+    return clump_box_sample(pk, big_lo, big_hi, material, **kwargs)
 
 
 def cuboid_to_cylinder(positions, base_center, radius: float) -> np.ndarray:
@@ -274,7 +327,7 @@ def random_cylinder_sample(psd, base_center, radius: float, height: float, poros
 def expansion_factor(sample: Sample, porosity: float) -> float:
     """Radius factor that brings the specimen to ``porosity`` (volume ~ r^dim)."""
     w = sample.world
-    vs = solid_volume(w.radii, w.dim)
+    vs = _solid_volume(w)
     return ((1.0 - porosity) * sample.specimen.volume() / vs) ** (1.0 / w.dim)
 
 
@@ -283,6 +336,9 @@ def expand_radii(sample: Sample, factor: float, relax_steps: int = RELAX_STEPS) 
     most 5 %, each followed by ``relax_steps`` steps (tidem.cases.GrowthPlan);
     returns the porosity reached."""
     w = sample.world
+    if w.n_clumps and factor != 1.0:
+        raise ValueError("radius expansion: clumps cannot grow; densify a clumped sample by "
+                         "contraction (method='contraction')")
     plan = GrowthPlan.for_factor(factor) if factor > 1.0 else None
     if factor < 1.0:   # shrinking needs no relaxing: one go
         w.set_radii(w.radii * factor)
@@ -294,13 +350,29 @@ def expand_radii(sample: Sample, factor: float, relax_steps: int = RELAX_STEPS) 
     return sample.porosity()
 
 
+def _solid_volume(world) -> float:
+    """Solid volume of the grains (a clump's union of pebbles counted once)."""
+    from ..lab.measures import solid_volume_of
+
+    return solid_volume_of(world)
+
+
+def _scale_positions(world, centre, factor: float):
+    """Move every grain's centre towards ``centre`` by ``factor``: free particles
+    and the centres of mass of clumps (which carry their pebbles, unscaled)."""
+    world.positions = centre + (world.positions - centre) * factor
+    if world.n_clumps:
+        world.clump_positions = centre + (world.clump_positions - centre) * factor
+
+
 def contract(sample: Sample, porosity: float, relax_steps: int = RELAX_STEPS) -> float:
     """Contraction of the cloud (seed 003 §2.3): scale the particle positions
-    and the walls towards the specimen's centre, in increments of at most 5 % of
-    the size with ``relax_steps`` steps after each, until the specimen's
-    porosity is ``porosity``; returns the porosity reached."""
+    (clumps: their centres of mass) and the walls towards the specimen's centre,
+    in increments of at most 5 % of the size with ``relax_steps`` steps after
+    each, until the specimen's porosity is ``porosity``; returns the porosity
+    reached."""
     w, sp = sample.world, sample.specimen
-    vs = solid_volume(w.radii, w.dim)
+    vs = _solid_volume(w)
     target_volume = vs / (1.0 - porosity)
     scale = (target_volume / sp.volume()) ** (1.0 / w.dim)
     if scale >= 1.0:
@@ -309,7 +381,7 @@ def contract(sample: Sample, porosity: float, relax_steps: int = RELAX_STEPS) ->
     per = scale ** (1.0 / increments)
     for _ in range(increments):
         centre = sp.centre()
-        w.positions = centre + (w.positions - centre) * per
+        _scale_positions(w, centre, per)
         if sp.kind == "box":
             lo, hi = sp.bounds()
             sp.place(centre + (lo - centre) * per, centre + (hi - centre) * per)

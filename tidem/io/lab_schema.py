@@ -133,6 +133,32 @@ LAB_ENGINE = Section({
                        doc="time step as a fraction of the critical one"),
 }, doc="time integration and damping (gravity is off in lab tests)")
 
+# shapes of angular clumps (tidem.generate.clumps.angular): 2D polygons, 3D polyhedra
+ANGULAR_SHAPES = {2: ("triangle", "square", "pentagon", "hexagon"),
+                  3: ("tetrahedron", "octahedron", "cube")}
+
+GRAINS = Union({
+    "elongated": Section({
+        "aspect_ratio": Param(float, 2.0, bounds=(1, None), doc="length / width of the clump"),
+        "pebbles": Param(int, 2, bounds=(1, None),
+                         doc="equal pebbles on a line spanning the length (at least the aspect "
+                             "ratio, so that they touch)"),
+    }, doc="rigid clumps of equal pebbles on a line (tidem.generate.clumps.elongated)"),
+    "angular": Section({
+        "shape": Param(str, None, choices=ANGULAR_SHAPES[2] + ANGULAR_SHAPES[3],
+                       doc="2D: a polygon; 3D: a polyhedron; unset = triangle / tetrahedron"),
+        "core_radius": Param(float, 0.55, bounds=(Open(0), 1), doc="core pebble radius / bounding radius"),
+        "vertex_radius": Param(float, 0.35, bounds=(Open(0), Open(1)),
+                               doc="vertex pebble radius / bounding radius"),
+        "irregularity": Param(float, 0.0, bounds=(0, Open(1)),
+                              doc="random jitter of the vertices (fraction of their spacing)"),
+        "seed": Param(int, None, bounds=NON_NEGATIVE, doc="seed of the irregularity"),
+    }, doc="a core pebble with pebbles at the vertices of a polygon / polyhedron "
+           "(tidem.generate.clumps.angular)"),
+}, default=None, doc="grain shape: unset = disks (2D) / spheres (3D); else rigid clumps of "
+                     "pebbles of this template, one per grain, the psd giving their "
+                     "equivalent radii (of the disk / sphere of a clump's area / volume)")
+
 SPECIMEN = Section({
     "shape": Param(str, "auto", choices=("auto", "box", "cylinder"),
                    doc="box (2D: four lines; 3D: six planes) or cylinder (3D: a lateral wall "
@@ -140,6 +166,7 @@ SPECIMEN = Section({
     "size": Vector(None, bounds=POSITIVE, unit="m",
                    doc="box: an edge length per axis, the last axis axial; cylinder: [diameter, height]"),
     "psd": PSD,
+    "grains": GRAINS,
     "porosity": Param(float, None, bounds=(Open(0), Open(1)),
                       doc="porosity to densify to (instead of count)"),
     "count": Param(int, None, bounds=(1, None),
@@ -167,6 +194,29 @@ SPECIMEN = Section({
                                "particles' stiffness"),
 }, doc="the sample: its cell, particles and preparation (tidem.generate.prep)",
     rules=[exactly_one_of("count", "porosity")])
+
+
+def _clumps_fit_specimen(values: dict, path: str, ctx: Context) -> None:
+    """Clumps: a box (tidem.generate.prep.random_box_clump_sample), densified by
+    contraction (a clump cannot grow), an angular shape of the case's dimension."""
+    specimen = values["specimen"]
+    grains = specimen["grains"]
+    if grains is None:
+        return
+    if specimen["shape"] != "box":
+        raise CaseError("specimen.grains", f"clumps are placed in box specimens only, not a "
+                                           f"{specimen['shape']}")
+    if specimen["method"] != "contraction":
+        raise CaseError("specimen.method", "clumps cannot grow: a clumped sample is densified by "
+                                           "contraction (method: contraction)")
+    shape = grains.get("shape")
+    if grains["type"] == "angular" and shape is not None and shape not in ANGULAR_SHAPES[values["dim"]]:
+        raise CaseError("specimen.grains.shape", f"{shape!r} is not a {values['dim']}D shape; allowed: "
+                                                 f"{', '.join(ANGULAR_SHAPES[values['dim']])}")
+    if grains["type"] == "elongated" and grains["pebbles"] < grains["aspect_ratio"]:
+        raise CaseError("specimen.grains.pebbles", f"{grains['pebbles']} pebbles do not touch at "
+                                                   f"aspect ratio {grains['aspect_ratio']:g}; use at "
+                                                   "least the aspect ratio")
 
 
 def _sigma3() -> OneOrMany:
@@ -312,5 +362,5 @@ LAB_CASE_SCHEMA = Section({
     "test": TEST,
     "output": OUTPUT,
     "smoke": Any(default={}, doc="overrides (dotted keys allowed) applied by --smoke for a reduced-size run"),
-}, rules=[_resolve_material_names, _specimen_fits_test])
+}, rules=[_resolve_material_names, _specimen_fits_test, _clumps_fit_specimen])
 

@@ -33,7 +33,6 @@ import math
 
 import numpy as np
 
-from ..generate.psd import solid_volume
 from . import measures as M
 from .protocol import LabTest, Phase, consolidation_phase
 
@@ -156,8 +155,7 @@ class AxialCompression(LabTest):
         st = M.packing_state(w, volume)
         rate = self._strain_rate(w.time, L1, float(np.mean(L3)))
         p = M.mean_stress(s1, s3, w.dim)
-        r = w.radii
-        density = float(np.sum(w.masses)) / solid_volume(r, w.dim)
+        d_mean, density = M.grain_scales(w)     # clumps: equivalent diameters, their volumes
         axis = sp.axial_axis
         lw = st["love_weber"]
         lateral_axes = [a for a in range(w.dim) if a != axis]
@@ -172,7 +170,7 @@ class AxialCompression(LabTest):
                "CN": st["CN"], "CN_eff": st["CN_eff"], "porosity": st["porosity"],
                "porosity_eff": st["porosity_eff"], "void_ratio": st["void_ratio"],
                "fabric_anisotropy": st["fabric_anisotropy"],
-               "I": M.inertial_number(rate, 2.0 * float(np.mean(r)), density, p)}
+               "I": M.inertial_number(rate, d_mean, density, p)}
         stresses = servo.stresses(forces, areas)
         for name, k in sp.walls.items():
             row[f"sigma_{name}"] = float(stresses[k])

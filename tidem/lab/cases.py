@@ -140,6 +140,16 @@ def _psd(case: dict):
     return psd
 
 
+def _template(case: dict):
+    """The clump template of ``specimen.grains`` (tidem.generate.clumps)."""
+    from ..generate.clumps import template_from_spec
+
+    try:
+        return template_from_spec(case["specimen"]["grains"], case["dim"])
+    except ValueError as exc:
+        raise CaseError("specimen.grains", str(exc)) from None
+
+
 def build_sample(case: dict, arch: str | None = None):
     """The placed (not yet densified) sample of a case: a
     :class:`tidem.generate.prep.Sample`, and the porosity it is to be densified to."""
@@ -157,7 +167,11 @@ def build_sample(case: dict, arch: str | None = None):
                "wall_material": wall, "contact": case["materials"][0]["contact"]}
     rng = np.random.default_rng(case["seed"])
     try:
-        if sp["shape"] == "box":
+        if sp["grains"] is not None:
+            sample = prep.random_box_clump_sample(_template(case), psd, np.zeros(dim),
+                                                  np.asarray(sp["size"], float), porosity, rng,
+                                                  material, **options)
+        elif sp["shape"] == "box":
             sample = prep.random_box_sample(psd, np.zeros(dim), np.asarray(sp["size"], float),
                                             porosity, rng, material, method=sp["method"], **options)
         else:
@@ -229,9 +243,8 @@ def _test_class(kind: str):
 def rate_for_inertial_number(world, pressure: float, inertial: float) -> float:
     """The strain rate whose inertial number at ``pressure`` is ``inertial``
     (seed 003 §2.3: I = rate d sqrt(rho / p), d the mean diameter)."""
-    r = world.radii
-    density = float(np.sum(world.masses)) / float(M.particle_volume(r, world.dim).sum())
-    return inertial / M.inertial_number(1.0, 2.0 * float(np.mean(r)), density, pressure)
+    d_mean, density = M.grain_scales(world)     # clumps: equivalent diameters, their volumes
+    return inertial / M.inertial_number(1.0, d_mean, density, pressure)
 
 
 def class_options(case: dict) -> dict:
@@ -473,7 +486,7 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
                 log("matplotlib is not installed: plots skipped (pip install 'tidem[plot]')")
         timings["total_s"] = _time.perf_counter() - t_start
         summary = {"case": case["name"], "test": case["test"]["type"], "dim": case["dim"],
-                   "n_particles": w.n, "dt": w.dt,
+                   "n_particles": w.n, "n_clumps": w.n_clumps, "dt": w.dt,
                    "steps": densify_steps + sum(sum(r["steps"].values()) for r in records),
                    "specimen": {"shape": case["specimen"]["shape"], "size": case["specimen"]["size"],
                                 "target_porosity": porosity, "densified_porosity": densified},

@@ -117,7 +117,12 @@ def porosity(radii, volume: float, dim: int) -> float:
 def effective_porosity(radii, counts, volume: float, dim: int) -> float:
     """n_eff = 1 - (V_s - V_f) / V (seed 003 eq. 10, as a fraction), V_f the
     volume of the rattlers (particles with fewer than 2 contacts)."""
-    v = particle_volume(radii, dim)
+    return effective_porosity_of(particle_volume(radii, dim), counts, volume)
+
+
+def effective_porosity_of(volumes, counts, volume: float) -> float:
+    """:func:`effective_porosity` of grains of ``volumes`` (clumps: their unions of pebbles)."""
+    v = np.asarray(volumes, float)
     vf = float(v[np.asarray(counts) < 2].sum())
     return 1.0 - (float(v.sum()) - vf) / float(volume)
 
@@ -143,25 +148,104 @@ def fabric_anisotropy(phi: np.ndarray) -> float:
     return 2.0 * (ev[0] - ev[-1]) if len(ev) == 2 else float(ev[0] - ev[-1])
 
 
+# ------------------------------------------------------------------ grains (particles, clumps)
+def grains(world) -> dict:
+    """The grains of a World: every rigid clump and every free particle is one.
+
+    ``of``: grain index of each particle (by id): clump c is grain c, the free
+    particles follow in id order; ``centre`` (G, dim): centres of mass; ``volume``
+    (G,): a clump's is the volume of its union of pebbles (its mass over its
+    material's density), a particle's its own; ``mass`` (G,); ``n`` = G."""
+    n_clumps = getattr(world, "n_clumps", 0)
+    r, m = world.radii, world.masses
+    if n_clumps == 0:
+        return {"of": np.arange(world.n), "centre": world.positions,
+                "volume": particle_volume(r, world.dim), "mass": m, "n": world.n}
+    body = world.clump_of
+    free = np.flatnonzero(body < 0)
+    of = body.astype(np.int64).copy()
+    of[free] = n_clumps + np.arange(len(free))
+    # each clump's density: its first pebble's material (add_clumps gives all one)
+    first = np.zeros(n_clumps, np.int64)
+    pebbles = np.flatnonzero(body >= 0)
+    first[body[pebbles]] = pebbles
+    rho = np.array([mt["density"] for mt in world.materials])[world.materials_of[first]]
+    mass_c = world.clump_masses
+    return {"of": of, "centre": np.vstack([world.clump_positions, world.positions[free]]),
+            "volume": np.concatenate([mass_c / rho, particle_volume(r[free], world.dim)]),
+            "mass": np.concatenate([mass_c, m[free]]), "n": n_clumps + len(free)}
+
+
+def solid_volume_of(world) -> float:
+    """Volume (2D: area) of the solid: clumps' unions of pebbles counted once."""
+    return float(grains(world)["volume"].sum())
+
+
+def grain_scales(world) -> tuple[float, float]:
+    """Mean grain diameter (a clump's: that of the sphere, 2D disk, of its
+    volume) and grain density: the d and rho of the inertial number."""
+    g = grains(world)
+    v = g["volume"]
+    d = 2.0 * (v / math.pi) ** 0.5 if world.dim == 2 else (6.0 * v / math.pi) ** (1.0 / 3.0)
+    return float(np.mean(d)), float(g["mass"].sum() / v.sum())
+
+
+def grain_contacts(cf: dict, g: dict) -> dict:
+    """The contacts of ``cf`` seen by rigid grains (``g`` = :func:`grains`).
+
+    A pair of pebbles of two clumps exerts its force on the clumps, so the
+    branch vector of the Love-Weber stress is from clump centre to clump centre
+    (the force on clump j at the contact point x_c, and its opposite on clump i,
+    add f (x) (x_c - X_j) - f (x) (x_c - X_i) = -f (x) (X_j - X_i): the stress of
+    rigid bodies, Christoffersen et al. 1981, sums over bodies; pebble centres
+    would leave out the forces that hold a clump's pebbles together).  A wall
+    contact's arm is from the grain's centre.  Returns a copy of ``cf`` with
+    ``branch`` and ``wall_centre`` of the grains, and ``gi``, ``gj``,
+    ``wall_grain`` (grain indices)."""
+    of, centre = g["of"], g["centre"]
+    out = dict(cf)
+    gi, gj = of[np.asarray(cf["i"], np.int64)], of[np.asarray(cf["j"], np.int64)]
+    out.update(gi=gi, gj=gj, branch=centre[gj] - centre[gi])
+    if "wall_particle" in cf:
+        wg = of[np.asarray(cf["wall_particle"], np.int64)]
+        out.update(wall_grain=wg, wall_centre=centre[wg])
+    return out
+
+
+def grain_contact_counts(gi, gj, n: int) -> np.ndarray:
+    """Contacts of each grain: the number of other grains it touches (two clumps
+    touching at several pebble pairs count once)."""
+    if len(gi) == 0:
+        return np.zeros(n, np.int64)
+    pairs = np.unique(np.sort(np.stack([gi, gj], 1), axis=1), axis=0)
+    return np.bincount(pairs.ravel(), minlength=n)[:n]
+
+
 # ------------------------------------------------------------------ all at once
 def packing_state(world, volume: float, cf: dict | None = None) -> dict:
     """Every packing measure of a World inside ``volume`` (the specimen's):
     coordination (CN, CN_eff), porosity (n, n_eff, e), fabric, the Love-Weber
     stress (complete, and from internal contacts only), from one read of the
-    contact forces."""
+    contact forces.  Every measure is of grains (:func:`grains`): with clumps,
+    counts of touching grains, clump volumes, branch vectors between clump
+    centres (:func:`grain_contacts`); ``counts`` is per grain."""
     dim = world.dim
     cf = world.contact_forces() if cf is None else cf
-    if "wall_centre" not in cf and "wall_particle" in cf:
-        x = world.positions
-        cf["wall_centre"] = x[np.asarray(cf["wall_particle"], np.int64)] if len(cf["wall_particle"]) \
-            else np.zeros((0, dim))
-    r = world.radii
-    counts = contact_counts(cf, world.n)
-    n = porosity(r, volume, dim)
+    g = grains(world)
+    if getattr(world, "n_clumps", 0):
+        cf = grain_contacts(cf, g)
+        counts = grain_contact_counts(cf["gi"], cf["gj"], g["n"])
+    else:   # keep the contact's own branch (a periodic image's included)
+        if "wall_centre" not in cf and "wall_particle" in cf:
+            cf["wall_centre"] = g["centre"][np.asarray(cf["wall_particle"], np.int64)]
+        counts = contact_counts(cf, world.n)
+    v = g["volume"]
+    n = 1.0 - float(v.sum()) / float(volume)
     phi = fabric_tensor(cf["normal"]) if len(cf["normal"]) else np.zeros((dim, dim))
-    return {"contacts": int(len(cf["i"])), "CN": coordination_number(counts),
-            "CN_eff": effective_coordination_number(counts), "porosity": n,
-            "void_ratio": void_ratio(n), "porosity_eff": effective_porosity(r, counts, volume, dim),
+    return {"contacts": int(len(cf["i"])), "grain_contacts": int(counts.sum() // 2),
+            "CN": coordination_number(counts), "CN_eff": effective_coordination_number(counts),
+            "porosity": n, "void_ratio": void_ratio(n),
+            "porosity_eff": effective_porosity_of(v, counts, volume),
             "fabric": phi, "fabric_anisotropy": fabric_anisotropy(phi) if len(cf["normal"]) else 0.0,
             "love_weber": love_weber_stress(cf, volume, dim, walls=True),
             "love_weber_internal": love_weber_stress(cf, volume, dim, walls=False),

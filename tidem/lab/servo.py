@@ -29,7 +29,7 @@ import numpy as np
 
 from ..core.contact import pair_table
 from ..core.contact.linear import C_ZETA, contact_stiffness_np
-from ..generate.psd import solid_volume
+from .measures import grain_scales
 
 ALPHA = 0.5              # seed 001: "in numerical simulations, alpha = 0.5"
 FIXED_POINT_BITS = 40    # the force sum resolves its force scale / 2**40, up to 2**23 times it
@@ -134,8 +134,9 @@ class Servo:
             zeta = tab[mats, mw, C_ZETA]
             kn_eff = kn + 2.0 * zeta * np.sqrt(m * kn) / dt
             self._kn[k] = float(np.max(kn_eff))   # the stiffest: the smallest, safest gain
-        self._d_mean = 2.0 * float(r.mean())
-        self._density = float(np.sum(w.masses) / solid_volume(r, w.dim))
+        # clumps: equivalent diameters and the density of their volumes (a pebble's
+        # mass entry is its clump's)
+        self._d_mean, self._density = grain_scales(w)
 
     def wall_stiffness(self, wall: int) -> float:
         """kn^(w) of eq. 10-14: the stiffest particle-wall contact of this wall
