@@ -103,6 +103,16 @@ def test_runner_keys_default_as_the_classes_do():
     (["validate", "oedometer_3d", "--set", "materials[0].rolling_friction=0.1"],
      "materials[0].rolling_friction: only used with contact: rolling"),
     (["run", "biaxial_2d", "--out", "unused", "--steps", "10"], "--steps: a lab test runs to the end"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.method=expansion"],
+     "specimen.method: clumps cannot grow"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.grains.pebbles=1"],
+     "specimen.grains.pebbles: 1 pebbles do not touch at aspect ratio 1.8"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.grains={type: angular, shape: cube}"],
+     "specimen.grains.shape: 'cube' is not a 2D shape"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.grains.type=sphere"],
+     "specimen.grains.type: 'sphere' is not one of elongated, angular"),
+    (["validate", "triaxial_3d", "--set", "specimen.grains={type: elongated}"],
+     "specimen.grains: clumps are placed in box specimens only"),
 ])
 def test_bad_lab_input_is_one_line_naming_the_key(argv, fragment, capsys, tmp_path):
     argv = [str(tmp_path / a) if a == "unused" else a for a in argv]

@@ -44,6 +44,46 @@ def test_love_weber_needs_the_wall_centres():
         M.love_weber_stress(cf, volume, 2)
 
 
+def _two_clumps_between_walls(force=3.0, r=0.5, height=2.0):
+    """Two rigid clumps of two pebbles each in a row (pebbles at x = r, 3r | 5r,
+    7r) pressed by two vertical walls with force F: one pebble pair touches
+    between the clumps, the pebbles inside a clump carry the force without a
+    contact.  The box is 8r x h."""
+    x = np.array([[r, 1.0], [3 * r, 1.0], [5 * r, 1.0], [7 * r, 1.0]])
+    cf = {"i": np.array([1]), "j": np.array([2]), "normal": np.array([[1.0, 0.0]]),
+          "branch": np.array([[2 * r, 0.0]]), "force": np.array([[force, 0.0]]),
+          "wall_particle": np.array([0, 3]), "wall": np.array([0, 1]),
+          "wall_force": np.array([[-force, 0.0], [force, 0.0]]),
+          "wall_point": np.array([[0.0, 1.0], [8 * r, 1.0]]), "wall_centre": x[[0, 3]]}
+    grains = {"of": np.array([0, 0, 1, 1]), "centre": np.array([[2 * r, 1.0], [6 * r, 1.0]])}
+    return cf, grains, 8 * r * height
+
+
+def test_love_weber_of_rigid_clumps_equals_the_wall_stress():
+    # branches between clump centres (Christoffersen et al. 1981 over rigid bodies):
+    # F 4r from the pair plus F 2r from each wall, F 8r / (8r h) = F / h, the wall
+    # stress; pebble centres as branch ends would leave out the forces inside the
+    # clumps and give half of it
+    cf, grains, volume = _two_clumps_between_walls(force=3.0, r=0.5, height=2.0)
+    gc = M.grain_contacts(cf, grains)
+    s = M.love_weber_stress(gc, volume, 2)
+    assert s[0, 0] == pytest.approx(M.wall_stress(3.0, 2.0))
+    assert s[1, 1] == pytest.approx(0.0) and s[0, 1] == pytest.approx(0.0)
+    assert M.love_weber_stress(cf, volume, 2)[0, 0] == pytest.approx(0.5 * s[0, 0])
+    assert gc["gi"].tolist() == [0] and gc["gj"].tolist() == [1]
+    assert gc["wall_grain"].tolist() == [0, 1]
+    assert cf["branch"][0, 0] == 1.0        # the input is left as it was
+
+
+def test_grain_contacts_count_touching_grains_once():
+    # grains 0 and 1 touch at two pebble pairs, 1 and 2 at one, grain 3 at none
+    gi, gj = np.array([0, 1, 1]), np.array([1, 0, 2])
+    assert M.grain_contact_counts(gi, gj, 4).tolist() == [1, 2, 1, 0]
+    assert M.grain_contact_counts(np.zeros(0, int), np.zeros(0, int), 3).tolist() == [0, 0, 0]
+    # rattlers of seed 003 eq. 10 by grain volume: grains 0, 2, 3 have fewer than 2
+    assert M.effective_porosity_of([1.0, 2.0, 3.0, 4.0], [1, 2, 1, 0], 20.0) == pytest.approx(0.9)
+
+
 def test_coordination_and_rattlers():
     counts = np.array([0, 1, 2, 3, 4, 2])
     assert M.coordination_number(counts) == pytest.approx(12 / 6)

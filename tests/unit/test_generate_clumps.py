@@ -148,3 +148,15 @@ def test_angular():
 def test_bad_pebbles():
     with pytest.raises(ValueError, match="pebble 1"):
         ClumpTemplate.from_pebbles([[0, 0, 0], [1, 0, 0]], [1.0, 0.0])
+
+
+def test_template_from_a_case_spec():
+    from tidem.generate.clumps import template_from_spec
+
+    t = template_from_spec({"type": "elongated", "aspect_ratio": 1.8, "pebbles": 3}, 2)
+    assert t.dim == 2 and t.n_pebbles == 3 and t.radii[0] == pytest.approx(1 / 1.8)
+    a = template_from_spec({"type": "angular", "shape": None, "seed": None}, 3)
+    assert a.dim == 3 and a.n_pebbles == 5           # a core and the tetrahedron's vertices
+    assert template_from_spec({"type": "angular"}, 2).n_pebbles == 4     # triangle
+    with pytest.raises(ValueError, match="not one of elongated, angular"):
+        template_from_spec({"type": "blob"}, 2)

@@ -174,3 +174,24 @@ def test_void_ratio_conversions():
     assert void_ratio(1 / 3) == pytest.approx(0.5)
     assert porosity(0.5) == pytest.approx(1 / 3)
     assert porosity(void_ratio(0.42)) == pytest.approx(0.42)
+
+
+def test_random_box_clumps_fit_by_their_bounding_spheres():
+    from tidem.generate import elongated, random_box_clumps
+
+    t = elongated(1.8, 2, dim=2)
+    lo, hi = (0.0, 0.0), (0.05, 0.05)
+    pk = random_box_clumps(lo, hi, t, Uniform(1e-3, 1.5e-3), 7, porosity=0.8)
+    assert pk.radius_expansion == 1.0 and len(pk) > 50 and pk.dim == 2
+    # the psd gives the equivalent radii (disk of the clump's area); porosity counts
+    # each clump's union of pebbles once
+    assert np.all((pk.equivalent_radii >= 1e-3 - 1e-15) & (pk.equivalent_radii <= 1.5e-3 + 1e-15))
+    area = np.sum(pk.scales**2) * t.volume
+    assert pk.porosity == pytest.approx(1 - area / 0.05**2, rel=1e-12)
+    assert pk.porosity == pytest.approx(0.8, abs=0.01)
+    # no two bounding spheres overlap and all lie inside: no overlap at any orientation
+    assert count_overlaps(pk.positions, pk.bounding_radii) == 0
+    assert_inside_box(pk.positions, pk.bounding_radii, lo, hi)
+    assert pk.pebble_radius_max == pytest.approx(pk.scales.max() * t.radii.max())
+    with pytest.raises(ValueError, match="template is 2D, the box 3D"):
+        random_box_clumps((0, 0, 0), (1, 1, 1), t, Uniform(0.1, 0.2), 1, count=3)
