@@ -136,7 +136,8 @@ def _lab_done(s: dict, out) -> str:
     env = s.get("envelope") or {}
     if env.get("points", 0) > 1:
         runs += f"; envelope c = {env['c'] / 1e3:.3g} kPa, phi = {env['phi_deg']:.3g} deg"
-    return (f"done: {s['case']}: {s['test']} test, {s['n_particles']} particles, {s['steps']} steps "
+    clumps = f" ({s['n_clumps']} clumps)" if s.get("n_clumps") else ""
+    return (f"done: {s['case']}: {s['test']} test, {s['n_particles']} particles{clumps}, {s['steps']} steps "
             f"in {s['wall_seconds']:.1f} s; {runs}; outputs in {out}")
 
 

@@ -117,3 +117,19 @@ def test_many_particles_render_quickly(tmp_path):
                         [0, 0, 0], [1, 1, 1], size=400)
     colours = np.asarray(image)[40:400, 20:400].reshape(-1, 3)
     assert len(np.unique(colours, axis=0)) > 50  # a real picture, not a blank canvas
+
+
+def test_pebbles_of_one_body_are_drawn_as_one_shape(tmp_path):
+    # two overlapping disks: the second one's outline crosses the first (at x = 0.6 -
+    # 0.15 on the axis), unless they are one body (a clump), whose union only is outlined
+    x = np.array([[0.4, 0.5], [0.6, 0.5]])
+    frame = snapshot_frame([0, 0], [1, 1], size=400)
+    apart = snapshot_2d(tmp_path / "a.png", x, 0.15, 1.0, [0, 0], [1, 1], size=400)
+    clump = snapshot_2d(tmp_path / "c.png", x, 0.15, 1.0, [0, 0], [1, 1], size=400, bodies=[3, 3])
+    free = snapshot_2d(tmp_path / "f.png", x, 0.15, 1.0, [0, 0], [1, 1], size=400, bodies=[-1, -1])
+    fill = pixel(apart, frame, (0.4, 0.5))
+    assert pixel(apart, frame, (0.45, 0.5)) != fill and pixel(free, frame, (0.45, 0.5)) != fill
+    assert pixel(clump, frame, (0.45, 0.5)) == fill
+    for image in (apart, clump):          # centres filled, the outer outline drawn
+        assert pixel(image, frame, (0.4, 0.5)) == pixel(image, frame, (0.6, 0.5)) == fill
+        assert pixel(image, frame, (0.25, 0.5)) not in (fill, WHITE)

@@ -136,19 +136,38 @@ def _font():
 
 
 def _draw_disks(draw: ImageDraw.ImageDraw, centers: np.ndarray, radii: np.ndarray,
-                colors: np.ndarray, width: int, height: int) -> None:
-    """Disks in the given order (later ones cover earlier ones)."""
+                colors: np.ndarray, width: int, height: int, bodies=None) -> None:
+    """Disks in the given order (later ones cover earlier ones).  ``bodies``: a body
+    index per disk (-1: a body of its own); the disks of one body (a clump's
+    pebbles) are drawn as one silhouette, their outlines first and the fills over
+    them, so only the outline of their union shows."""
     r = np.maximum(radii, 0.5)
     x, y = centers[:, 0], centers[:, 1]
     visible = (x + r >= 0) & (x - r <= width) & (y + r >= 0) & (y - r <= height)
     x, y, r, colors = x[visible], y[visible], r[visible], colors[visible]
-    boxes = np.column_stack([x - r, y - r, x + r, y + r]).tolist()
+    boxes = np.column_stack([x - r, y - r, x + r, y + r])
     fills = list(map(tuple, colors.tolist()))
     edges = list(map(tuple, (colors * 0.6).astype(np.uint8).tolist()))
     small = (r < OUTLINE_MIN_RADIUS).tolist()
     ellipse = draw.ellipse
-    for box, fill, edge, no_outline in zip(boxes, fills, edges, small):
-        ellipse(box, fill=fill, outline=None if no_outline else edge)
+    if bodies is None:
+        for box, fill, edge, no_outline in zip(boxes.tolist(), fills, edges, small):
+            ellipse(box, fill=fill, outline=None if no_outline else edge)
+        return
+    b = np.asarray(bodies)[visible]
+    b = np.where(b < 0, -1 - np.arange(len(b)), b)      # a free disk is a body of its own
+    _, first, group_of = np.unique(b, return_index=True, return_inverse=True)
+    order = np.argsort(first[group_of], kind="stable")  # bodies in the order they first appear
+    key = first[group_of][order]
+    starts = np.flatnonzero(np.diff(key, prepend=-1) != 0).tolist() + [len(b)]
+    inner = (boxes + np.array([1.0, 1.0, -1.0, -1.0])).tolist()
+    for a, e in zip(starts[:-1], starts[1:]):
+        group = order[a:e].tolist()
+        for k in group:
+            if not small[k]:
+                ellipse(boxes[k].tolist(), fill=edges[k])
+        for k in group:
+            ellipse(boxes[k].tolist() if small[k] else inner[k], fill=fills[k])
 
 
 def _draw_polylines(draw: ImageDraw.ImageDraw, lines: Sequence[np.ndarray]) -> None:
@@ -188,7 +207,7 @@ def _draw_colorbar(image: Image.Image, frame: SnapshotFrame, cmap: str,
 
 def _render(path, frame: SnapshotFrame, centers_world: np.ndarray, radii_world: np.ndarray,
             colors: np.ndarray, value_range, cmap: str, label: str, title: str,
-            walls_world: Sequence[np.ndarray]) -> Image.Image:
+            walls_world: Sequence[np.ndarray], bodies=None) -> Image.Image:
     image = Image.new("RGB", frame.image_size, BACKGROUND)
     # A separate layer (plot area plus margin) keeps particles that stick out
     # of the domain, and walls far outside it, off the title and colour bar.
@@ -197,7 +216,8 @@ def _render(path, frame: SnapshotFrame, centers_world: np.ndarray, radii_world: 
     draw = ImageDraw.Draw(layer)
     draw.rectangle([PAD - 1, PAD - 1, PAD + frame.width, PAD + frame.height], outline=FRAME_COLOR)
     centers = frame.to_pixels(centers_world) - layer_origin
-    _draw_disks(draw, centers, np.asarray(radii_world, float) * frame.scale, colors, layer.width, layer.height)
+    _draw_disks(draw, centers, np.asarray(radii_world, float) * frame.scale, colors, layer.width,
+                layer.height, bodies)
     _draw_polylines(draw, [frame.to_pixels(w) - layer_origin for w in walls_world])
     image.paste(layer, tuple(int(c) for c in layer_origin))
     _draw_colorbar(image, frame, cmap, value_range, label)
@@ -221,10 +241,13 @@ def _check_particles(positions, radii, values, dim: int) -> tuple[np.ndarray, np
 
 def snapshot_2d(path: str | os.PathLike, positions, radii, values, lo, hi, cmap: str = "viridis",
                 label: str = "speed [m/s]", walls: Sequence | None = None, size: int = 800,
-                vmin: float | None = None, vmax: float | None = None, title: str = "") -> Image.Image:
+                vmin: float | None = None, vmax: float | None = None, title: str = "",
+                bodies=None) -> Image.Image:
     """Disks coloured by ``values``, written to ``path`` as PNG.
 
     ``walls`` are (k, 2) vertex arrays drawn as polylines (a segment has k=2).
+    ``bodies``: a body index per disk (``World.clump_of``: -1 for a free disk); the
+    pebbles of one clump are drawn as one outlined shape.
     ``vmin``/``vmax`` fix the colour range (default: range of ``values``),
     which keeps colours comparable across a time series. Returns the image.
     """
@@ -232,7 +255,8 @@ def snapshot_2d(path: str | os.PathLike, positions, radii, values, lo, hi, cmap:
     frame = snapshot_frame(lo, hi, size)
     colors, value_range = _colors_for(values, vmin, vmax, cmap)
     wall_lines = [np.asarray(w, dtype=np.float64).reshape(-1, 2) for w in walls or []]
-    return _render(path, frame, positions, radii, colors, value_range, cmap, label, title, wall_lines)
+    return _render(path, frame, positions, radii, colors, value_range, cmap, label, title, wall_lines,
+                   bodies)
 
 
 def _slice_selection(depth: np.ndarray, radii: np.ndarray, at: float, thickness: float | None):

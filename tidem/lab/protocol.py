@@ -230,7 +230,8 @@ class LabTest:
                  f"t = {w.time:.4g} s")
         if w.dim == 2:
             tio.snapshot_2d(path, x, r, values, lo - pad, hi + pad, label=label,
-                            walls=self.specimen.outline((0, 1)), title=title)
+                            walls=self.specimen.outline((0, 1)), title=title,
+                            bodies=w.clump_of if w.n_clumps else None)   # a clump as one shape
         else:
             # the outline is drawn in the xz plane: its (x, z) vertices as 3D points
             walls = [np.insert(line, 1, 0.0, axis=1) for line in self.specimen.outline((0, 2))]
