@@ -1,4 +1,4 @@
-# Biaxial compression of about 600 elongated grains (2D, unit thickness): rigid
+# Biaxial compression of about 800 elongated grains (2D, unit thickness): rigid
 # clumps of two overlapping disks, length / width 1.8 (tidem.generate.clumps.elongated),
 # in a 4 cm x 8 cm box of four lines, the side lines servo-controlled to sigma3
 # (seed 001 eq. 9-14), the platens strain-controlled at the rate of an inertial
@@ -11,7 +11,7 @@
 # consolidated to each pressure.  A few minutes on a laptop;
 # `tidem run biaxial_clumps_2d --smoke --out DIR` runs a small version in seconds.
 #
-# Paper sizes: set specimen.size to [0.1, 0.2] (about 4,000 clumps, 8,000 disks)
+# Paper sizes: set specimen.size to [0.1, 0.2] (about 5,000 clumps of 10,000 pebbles)
 # and test.inertial_number to 1e-4 for a strictly quasi-static curve.
 name: biaxial_clumps_2d
 dim: 2
@@ -42,7 +42,7 @@ test:
 output:
   history_every: 500
   snapshot_every: 0           # snapshots at the end of each phase
-smoke:                        # --smoke: about 100 clumps, two pressures, 1 % strain (seconds)
+smoke:                        # --smoke: about 150 clumps, two pressures, 1 % strain (seconds)
   specimen.size: [0.02, 0.03]
   test.inertial_number: 2.0e-3
   test.max_strain: 0.01
