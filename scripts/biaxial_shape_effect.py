@@ -4,9 +4,14 @@ clumps of two disks, length / width 1.8) and the same case with disks
 placement seed, contraction to the same porosity, pressures and rate), plotted
 together for docs/lab/biaxial.md.
 
-    python scripts/biaxial_shape_effect.py                 # the case as shipped (minutes)
-    python scripts/biaxial_shape_effect.py --smoke         # its smoke version (seconds)
-    python scripts/biaxial_shape_effect.py --set test.sigma3=[100e3]
+    python scripts/biaxial_shape_effect.py                 # reduced size (minutes)
+    python scripts/biaxial_shape_effect.py --full          # the case as shipped
+    python scripts/biaxial_shape_effect.py --smoke         # its smoke version (1 % strain)
+    python scripts/biaxial_shape_effect.py --set "test.sigma3=[100e3]"
+
+The reduced size is the case's smoke specimen (about 150 grains) through the
+shipped test (10 % strain at the rate of I = 1e-3), as scripts/make_lab_docs.py
+does for the other lab pages.
 
 Writes docs/lab/img/biaxial_shape_q_eps1.png (q and eps_v against eps1),
 biaxial_shape_stress_ratio.png (q / p), biaxial_clumps_2d_snapshot.png (the
@@ -31,6 +36,8 @@ from tidem.io import atomic_write_text, plot_stress_ratio, plot_triaxial, read_h
 CASE = "biaxial_clumps_2d"
 IMG = Path(__file__).resolve().parent.parent / "docs" / "lab" / "img"
 SHAPES = {"clumps 1.8:1": [], "disks": ["specimen.grains=null"]}
+REDUCED = ["test.inertial_number=1e-3", "test.max_strain=0.1", "test.ramp_steps=500",
+           "output.history_every=200"]
 
 
 def shear_curve(folder: Path) -> dict:
@@ -44,7 +51,9 @@ def shear_curve(folder: Path) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--smoke", action="store_true", help="the smoke version of the case")
+    size = ap.add_mutually_exclusive_group()
+    size.add_argument("--smoke", action="store_true", help="the smoke version of the case")
+    size.add_argument("--full", action="store_true", help="the case as shipped")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="an override for both runs (as tidem run --set)")
     ap.add_argument("--img", type=Path, default=IMG, help="folder of the figures (docs/lab/img)")
@@ -53,7 +62,8 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for shape, extra in SHAPES.items():
             out = Path(tmp) / shape.split()[0]
-            s = run_case(CASE, out, smoke=a.smoke, overrides=extra + a.set)
+            base = [] if a.smoke or a.full else REDUCED
+            s = run_case(CASE, out, smoke=not a.full, overrides=base + extra + a.set)
             record[shape] = {"n_particles": s["n_particles"], "n_clumps": s["n_clumps"],
                              "steps": s["steps"], "wall_seconds": s["wall_seconds"],
                              "results": s["results"], "envelope": s["envelope"]}
@@ -73,8 +83,8 @@ def main(argv=None) -> int:
     plot_triaxial(a.img / "biaxial_shape_q_eps1.png", curves, title="biaxial: clumps and disks")
     plot_stress_ratio(a.img / "biaxial_shape_stress_ratio.png", ratios,
                       title="biaxial: clumps and disks")
-    record["overrides"] = a.set
-    record["smoke"] = a.smoke
+    record["size"] = "smoke" if a.smoke else "full" if a.full else "reduced"
+    record["overrides"] = ([] if a.smoke or a.full else REDUCED) + a.set
     atomic_write_text(a.img / "biaxial_shape_results.json", json.dumps(record, indent=2) + "\n")
     return 0
 

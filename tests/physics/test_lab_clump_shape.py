@@ -14,10 +14,11 @@ grains gain shear strength with elongation, by interlocking and by the
 frustrated rotation of non-round grains (Azema & Radjai 2010, Phys. Rev. E 81,
 051304, rounded-cap rectangles; Nouguier-Lehon, Cambou & Vincens 2003, Int. J.
 Numer. Anal. Meth. Geomech. 27, elongated polygons in biaxial compression).
-Measured here (386 grains, rng seed 1): 22.8 deg for disks, 37.2 deg for the
-clumps; the absolute peaks of 2D samples of a few hundred disks spread over a
-few degrees from seed to seed (tests/physics/test_lab_contrasts.py: up to 8 deg
-over four seeds), so the margin is 5 deg, a third of the measured gap.
+Measured here (386 grains): 22.8 deg for disks, 37.2 deg for the clumps
+(rng seed 1, the test's); 27.8 and 41.9 deg with seed 2: a gain of 14 deg both
+times, while the absolute peaks of one shape move by 5 deg from seed to seed
+(2D samples of a few hundred grains; tests/physics/test_lab_contrasts.py saw up
+to 8 deg over four seeds of disks), so the margin is 5 deg.
 
 Also checked on the clump sample: the servo holds sigma3 (mean deviation to the
 peak under 1 %), and the Love-Weber stress of rigid grains (branch vectors
