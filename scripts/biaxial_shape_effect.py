@@ -10,7 +10,7 @@ together for docs/lab/biaxial.md.
     python scripts/biaxial_shape_effect.py --set "test.sigma3=[100e3]"
 
 The reduced size is the case's smoke specimen (about 150 grains) through the
-shipped test (10 % strain at the rate of I = 1e-3), as scripts/make_lab_docs.py
+shipped test (10 % strain at the rate of I = 5e-4), as scripts/make_lab_docs.py
 does for the other lab pages.
 
 Writes docs/lab/img/biaxial_shape_q_eps1.png (q and eps_v against eps1),
@@ -36,7 +36,7 @@ from tidem.io import atomic_write_text, plot_stress_ratio, plot_triaxial, read_h
 CASE = "biaxial_clumps_2d"
 IMG = Path(__file__).resolve().parent.parent / "docs" / "lab" / "img"
 SHAPES = {"clumps 1.8:1": [], "disks": ["specimen.grains=null"]}
-REDUCED = ["test.inertial_number=1e-3", "test.max_strain=0.1", "test.ramp_steps=500",
+REDUCED = ["test.inertial_number=5e-4", "test.max_strain=0.1", "test.ramp_steps=500",
            "output.history_every=200"]
 
 

@@ -2,7 +2,7 @@
 # clumps of two overlapping disks, length / width 1.8 (tidem.generate.clumps.elongated),
 # in a 4 cm x 8 cm box of four lines, the side lines servo-controlled to sigma3
 # (seed 001 eq. 9-14), the platens strain-controlled at the rate of an inertial
-# number of 1e-3 (seed 003 §2.3), to 10 % axial strain.  The same contact law,
+# number of 5e-4 (seed 003 §2.3), to 10 % axial strain.  The same contact law,
 # material and preparation as biaxial_2d except the grain shape, so the two
 # cases compare the shape effect: elongated grains interlock and reach a higher
 # peak friction angle than disks (docs/lab/biaxial.md, "Elongated grains").
@@ -35,7 +35,10 @@ test:
   type: biaxial
   sigma3: [100.0e3, 200.0e3]
   strain_rate: auto           # the rate of test.inertial_number at sigma3
-  inertial_number: 1.0e-3
+  # half biaxial_2d's: elongated grains dilate at up to d eps_v / d eps1 = -1, so the side
+  # lines must open at twice the axial rate; the servo's speed cap (the speed of I = 1e-3,
+  # tidem.lab.servo) allows that with a margin only at a lower axial rate
+  inertial_number: 5.0e-4
   max_strain: 0.1
   membrane: 0.05              # side line stiffness / platen stiffness
   ramp_steps: 500
