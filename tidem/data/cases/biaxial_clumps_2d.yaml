@@ -2,10 +2,11 @@
 # clumps of two overlapping disks, length / width 1.8 (tidem.generate.clumps.elongated),
 # in a 4 cm x 8 cm box of four lines, the side lines servo-controlled to sigma3
 # (seed 001 eq. 9-14), the platens strain-controlled at the rate of an inertial
-# number of 5e-4 (seed 003 §2.3), to 10 % axial strain.  The same contact law,
-# material and preparation as biaxial_2d except the grain shape, so the two
-# cases compare the shape effect: elongated grains interlock and reach a higher
-# peak friction angle than disks (docs/lab/biaxial.md, "Elongated grains").
+# number of 5e-4 (seed 003 §2.3), to 10 % axial strain.  The material is
+# biaxial_2d's; `--set specimen.grains=null` runs the same case on disks (the
+# same PSD of equivalent radii, seed, preparation, pressures and rate), which is
+# how docs/lab/biaxial.md ("Elongated grains") compares the shapes: elongated
+# grains interlock and reach a higher peak friction angle than disks.
 # The clumps are placed at random orientations in an enlarged box and densified
 # frictionless by contraction (a clump cannot grow: method contraction), then
 # consolidated to each pressure.  A few minutes on a laptop;
