@@ -36,9 +36,9 @@ test:
   type: biaxial
   sigma3: [100.0e3, 200.0e3]
   strain_rate: auto           # the rate of test.inertial_number at sigma3
-  # half biaxial_2d's: elongated grains dilate at up to d eps_v / d eps1 = -1, so the side
-  # lines must open at twice the axial rate; the servo's speed cap (the speed of I = 1e-3,
-  # tidem.lab.servo) allows that with a margin only at a lower axial rate
+  # half biaxial_2d's: elongated grains dilate fast (d eps_v / d eps1 down to -1.8), so the
+  # side lines open at up to three times the axial rate; the servo's speed cap (twice the
+  # axial rate of I = 1e-3, tidem.lab.servo) allows that only at a lower axial rate
   inertial_number: 5.0e-4
   max_strain: 0.1
   membrane: 0.05              # side line stiffness / platen stiffness
