@@ -31,13 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from tidem.cases import run_case
+from make_lab_docs import REDUCED as LAB_DOCS_REDUCED   # scripts/: the lab pages' reduced size
 from tidem.io import atomic_write_text, plot_stress_ratio, plot_triaxial, read_history
 
 CASE = "biaxial_clumps_2d"
 IMG = Path(__file__).resolve().parent.parent / "docs" / "lab" / "img"
 SHAPES = {"clumps 1.8:1": [], "disks": ["specimen.grains=null"]}
-REDUCED = ["test.inertial_number=5e-4", "test.max_strain=0.1", "test.ramp_steps=500",
-           "output.history_every=200"]
+REDUCED = LAB_DOCS_REDUCED[CASE]    # the smoke specimen through the shipped test
 
 
 def shear_curve(folder: Path) -> dict:

@@ -30,6 +30,8 @@ DOCS = Path(__file__).resolve().parent.parent / "docs" / "lab"
 REDUCED = {
     "biaxial_2d": ["test.inertial_number=1e-3", "test.max_strain=0.1", "output.history_every=200",
                    "test.sigma3=[100e3,200e3,400e3]"],
+    "biaxial_clumps_2d": ["test.inertial_number=5e-4", "test.max_strain=0.1", "test.ramp_steps=500",
+                          "output.history_every=200"],
     "triaxial_3d": ["test.inertial_number=1e-3", "test.max_strain=0.1", "output.history_every=200",
                     "test.ramp_steps=500", "test.sigma3=[100e3,200e3]"],
     "triaxial_cube_3d": ["test.inertial_number=1e-3", "test.max_strain=0.1", "output.history_every=200",
