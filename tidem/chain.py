@@ -52,7 +52,8 @@ def _biaxial(case: dict, out: Path, log) -> dict:
     result = LabSimulator(lab)(TRUE_MATERIAL)
     curves = [Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]), np.asarray(c["eps_v"]))
               for c in result["curves"]]
-    data = write_curves(out / "curves.csv", curves,
+    data = out / "curves.csv"
+    write_curves(data, curves,
                         comment=f"biaxial test of {case['name']} at "
                                 + ", ".join(f"{k} = {v:g}" for k, v in TRUE_MATERIAL.items()))
     png = plot_triaxial(out / "q_eps1.png", {c.label(): {"eps1": c.eps1, "q": c.q, "eps_v": c.eps_v}

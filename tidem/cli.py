@@ -117,7 +117,10 @@ def _describe_lab(case: dict) -> str:
     load = {"oedometer": lambda: f"stages {_kpa(t['stages'])}",
             "cyclic_triaxial": lambda: f"P {_kpa([t['pressure']])}, {t['cycles']} cycles"}.get(
         t["type"], lambda: f"sigma3 {_kpa(t['sigma3'])}")()
-    return (f"{case['name']} ({case['dim']}D {t['type']} test, {sp['shape']} {size} m, "
+    g = sp.get("grains")
+    grains = ("" if g is None else f"{g['aspect_ratio']:g}:1 elongated clumps of {g['pebbles']} pebbles, "
+              if g["type"] == "elongated" else f"angular clumps ({g['shape'] or 'default shape'}), ")
+    return (f"{case['name']} ({case['dim']}D {t['type']} test, {sp['shape']} {size} m, {grains}"
             f"{sp['psd']['type']} PSD, {dense}, {load})")
 
 
@@ -201,7 +204,8 @@ def _lab_done(s: dict, out) -> str:
         runs += f"; envelope c = {env['c'] / 1e3:.3g} kPa, phi = {env['phi_deg']:.3g} deg"
     if s.get("fit"):
         runs += f"; P = {s['fit']['eta']:.4g} d^{s['fit']['exponent']:.3g}"
-    return (f"done: {s['case']}: {s['test']} test, {s['n_particles']} particles, {s['steps']} steps "
+    clumps = f" ({s['n_clumps']} clumps)" if s.get("n_clumps") else ""
+    return (f"done: {s['case']}: {s['test']} test, {s['n_particles']} particles{clumps}, {s['steps']} steps "
             f"in {s['wall_seconds']:.1f} s; {runs}; outputs in {out}")
 
 
