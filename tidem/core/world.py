@@ -144,7 +144,15 @@ class ServoBlock:
     wall then moves outwards at u = gain (F - F_t) / (Nc dt) (eq. 9 with G of
     eq. 14 written for forces), over its group's sums, |u| <= cap.  F is summed in
     fixed point: int64 atomics are exact, so the sum does not depend on the order
-    of the particles and the CPU run stays deterministic although it moves walls."""
+    of the particles and the CPU run stays deterministic although it moves walls.
+
+    Feed-forward (``feed_rate`` beta > 0; 0 is the plain law of seed 001): the wall
+    moves at u = u_ff + G (F - F_t) / (Nc dt), where u_ff, the wall's servo velocity
+    averaged over the last ~1/beta steps (u_ff += beta (u - u_ff)), predicts that the
+    specimen keeps deforming at its current rate.  The proportional term then only
+    corrects the change of that rate, and the steady lag G^-1 u of eq. 9 at a
+    constant wall speed u vanishes (PI control in velocity form; u_ff follows the
+    capped u, so it cannot wind up past the cap)."""
 
     def __init__(self, dtype):
         self.dtype = dtype
@@ -152,9 +160,11 @@ class ServoBlock:
         self.mode, self.group, self.contacts = (ti.field(ti.i32) for _ in range(3))
         self.target, self.gain, self.cap, self.quantum, self.force = (ti.field(dtype)
                                                                       for _ in range(5))
+        self.feed, self.feed_rate = ti.field(dtype), ti.field(dtype)
         self.sum = ti.field(ti.i64)
         fb.dense(ti.i, SERVO_WALLS).place(self.mode, self.group, self.contacts, self.target,
-                                          self.gain, self.cap, self.quantum, self.force, self.sum)
+                                          self.gain, self.cap, self.quantum, self.force, self.sum,
+                                          self.feed, self.feed_rate)
         self._tree = fb.finalize()
         self.quantum.fill(1.0)
 
@@ -188,8 +198,9 @@ class ServoBlock:
                         f += self.force[j]
                         target += self.target[j]
                         nc += self.contacts[j]
-                u = self.gain[k] * (f - target) / (ti.max(nc, 1) * dt)
+                u = self.feed[k] + self.gain[k] * (f - target) / (ti.max(nc, 1) * dt)
                 u = ti.min(self.cap[k], ti.max(-self.cap[k], u))
+                self.feed[k] += self.feed_rate[k] * (u - self.feed[k])
                 if wl.kind[k] == CYLINDER:
                     wl.radial_vel[k] = u
                 else:   # the normal points into the specimen: outwards is -n
@@ -1795,6 +1806,8 @@ class World(ClumpMethods):
             d.update({f"bond_{k}": v for k, v in self.B.to_numpy().items()})
         if self.any_periodic:
             d["cell_h"], d["cell_hdot"] = self.C.matrix(), self.C.velocity()
+        if self.S is not None:
+            d["servo_feed"] = self.S.feed.to_numpy()
         return d
 
     def load_state(self, d: dict):
@@ -1830,6 +1843,9 @@ class World(ClumpMethods):
         if self.any_periodic and "cell_h" in d:
             self.C.load(np.asarray(d["cell_h"], float), np.asarray(d["cell_hdot"], float))
             self._cell_speed = self.C.speed()
+        if self.S is not None and "servo_feed" in d:
+            feed = self.S.feed
+            feed.from_numpy(np.asarray(d["servo_feed"]).astype(feed.to_numpy().dtype))
         carry = {k[3:]: d[k] for k in ("nb_cnt", "nb_nbr", "nb_hist")} if "nb_cnt" in d else None
         self._dirty_dt = True
         if self._list_fits(carry):
@@ -1890,12 +1906,14 @@ class World(ClumpMethods):
 
     def set_servo(self, wall: int, mode: str | None = None, target_force: float | None = None,
                   gain: float | None = None, cap: float | None = None, group: int | None = None,
-                  quantum: float | None = None):
+                  quantum: float | None = None, feed_rate: float | None = None):
         """Servo of one wall; only what is given changes.  ``mode`` off | measure |
         control; ``target_force`` [N] (normal, compression positive), ``gain``
         alpha / kn_wall [m/N], ``cap`` [m/s], ``group`` (walls of one group move by
-        their summed force), ``quantum`` [N] (resolution of the force sum).  Leaving
-        control restores the velocity of the wall's last :meth:`set_wall_velocity`."""
+        their summed force), ``quantum`` [N] (resolution of the force sum),
+        ``feed_rate`` in [0, 1) (the feed-forward of :class:`ServoBlock`; 0: off).
+        Entering control starts the feed-forward velocity at 0; leaving control
+        restores the velocity of the wall's last :meth:`set_wall_velocity`."""
         self.enable_servo()
         if not 0 <= wall < min(len(self.wall_specs), SERVO_WALLS):
             raise ValueError(f"servo: wall {wall} does not exist (or is beyond wall {SERVO_WALLS - 1})")
@@ -1908,9 +1926,11 @@ class World(ClumpMethods):
         for name, val in (("gain", gain), ("cap", cap), ("quantum", quantum)):
             if val is not None and not val > 0:
                 raise ValueError(f"servo: wall {wall}: {name} must be > 0, got {val}")
+        if feed_rate is not None and not 0.0 <= feed_rate < 1.0:
+            raise ValueError(f"servo: wall {wall}: feed_rate must be in [0, 1), got {feed_rate}")
         S = self.S
         for fld, val in ((S.target, target_force), (S.gain, gain), (S.cap, cap),
-                         (S.quantum, quantum), (S.group, group)):
+                         (S.quantum, quantum), (S.group, group), (S.feed_rate, feed_rate)):
             if val is not None:
                 fld[wall] = val
         if cap is not None and wall in self._servo_caps:
@@ -1921,6 +1941,7 @@ class World(ClumpMethods):
         self._servo_modes[wall] = mode
         if mode == "control":
             self._servo_caps[wall] = float(S.cap[wall])
+            S.feed[wall] = 0.0
         elif self._servo_caps.pop(wall, None) is not None:
             s = self.wall_specs[wall]
             self.set_wall_velocity(wall, s["velocity"], s.get("radial_velocity", 0.0))

@@ -21,7 +21,11 @@ capped so that the inertial number ``rate d sqrt(rho / target)`` stays below
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from ..generate.psd import solid_volume
 
 
 class PeriodicCellTest:
@@ -72,6 +76,7 @@ class PeriodicCellTest:
         self.phase = "compress"
         self.history: list[dict] = []
         self._origin = None                 # cell size at the start of the phase
+        self._peak = (-np.inf, 0.0)         # (mobilised friction, axial strain) at the peak
         self._last_record = None
 
     # ------------------------------------------------------------------ measures
@@ -122,11 +127,18 @@ class PeriodicCellTest:
         self.w.set_cell_strain_rate(np.zeros(self.dim))   # the cell stops either way
         return done
 
-    def shear(self, axial_strain: float, max_steps: int = 10_000_000) -> bool:
+    def shear(self, axial_strain: float, max_steps: int = 10_000_000,
+              post_peak_strain: float | None = None) -> bool:
         """Axial compression to ``axial_strain`` (logarithmic) at the constant axial
-        strain rate, lateral stresses held; True when the strain is reached."""
+        strain rate, lateral stresses held; True when the strain is reached, or,
+        with ``post_peak_strain``, that much strain past the peak of the mobilised
+        friction (checked every ``servo_every`` steps)."""
+        if post_peak_strain is not None and not post_peak_strain > 0:
+            raise ValueError(f"PeriodicCellTest: post_peak_strain must be > 0, got {post_peak_strain}")
         self._enter("shear")
         self._target_strain = float(axial_strain)
+        self._post_peak = post_peak_strain
+        self._peak = (-np.inf, 0.0)          # (mobilised friction, axial strain) at the peak
         done = self._loop(max_steps, self._shear_rates)
         self.w.set_cell_strain_rate(np.zeros(self.dim))
         if done:
@@ -147,11 +159,20 @@ class PeriodicCellTest:
         return [self._servo_rate(d, m) for d in range(self.dim)]
 
     def _shear_rates(self, m: dict):
-        if self.strains()[0] >= self._target_strain:
+        strain = self.strains()[0]
+        if strain >= self._target_strain or self._past_peak(m, strain):
             return None
         rates = [self._servo_rate(d, m) for d in range(self.dim)]
         rates[self.axis] = -self.axial_rate
         return rates
+
+    def _past_peak(self, m: dict, strain: float) -> bool:
+        s = np.diag(m["sigma"])
+        s1, s3 = s[self.axis], s[self.lateral].mean()
+        mobilised = (s1 - s3) / (s1 + s3) if s1 + s3 > 0 else -np.inf
+        if mobilised > self._peak[0]:
+            self._peak = (mobilised, strain)
+        return self._post_peak is not None and strain - self._peak[1] >= self._post_peak
 
     def _loop(self, max_steps: int, rates_of) -> bool:
         w = self.w
@@ -196,9 +217,99 @@ class PeriodicCellTest:
             "coordination": m["coordination"], "unbalanced": m["unbalanced"],
             "cell_size": w.cell_size()})
 
+    def peak_friction_angle(self) -> float:
+        """Peak mobilised friction angle of the last shear [deg]:
+        asin((sigma1 - sigma3) / (sigma1 + sigma3)) at its largest value (checked
+        every ``servo_every`` steps); ``peak_strain`` is the axial strain there."""
+        if not np.isfinite(self._peak[0]):
+            raise ValueError("PeriodicCellTest: no shear yet (run shear first)")
+        return math.degrees(math.asin(self._peak[0]))
+
+    @property
+    def peak_strain(self) -> float:
+        return self._peak[1]
+
     def history_arrays(self, phase: str | None = None) -> dict:
         """The history as numpy arrays (one per key), optionally of one phase."""
         rows = [h for h in self.history if phase is None or h["phase"] == phase]
         if not rows:
             return {}
         return {k: np.array([h[k] for h in rows]) for k in rows[0]}
+
+
+# ---------------------------------------------------------------------- samples
+def periodic_sample(psd, size, porosity: float, rng, material: dict, *, recipe: str = "dense",
+                    local_damping: float = 0.7, dt_safety: float = 0.2, arch: str | None = None,
+                    relax_steps: int | None = None, **world_options):
+    """A random packing in a periodic cell of ``size`` at ``porosity``, no gravity:
+    the periodic counterpart of :func:`tidem.generate.prep.random_box_sample` and
+    :func:`~tidem.generate.prep.densify` by radius expansion.
+
+    The particles are placed with shrunk radii by random insertion in the box
+    (every particle inside it, so no two images overlap across a face either),
+    then grown to the target porosity in increments of at most 5 %, relaxed after
+    each (tidem.cases.GrowthPlan), with the recipe's friction (dense: none; loose:
+    the material's, restored afterwards).  ``material``: keyword arguments of
+    ``World.add_material`` plus ``name`` (default "grain").  Returns the World; its
+    first material is the particles'."""
+    from ..cases import GrowthPlan
+    from ..core.world import World
+    from ..generate.packing import random_box
+    from ..generate.prep import RECIPES, RELAX_STEPS
+
+    size = np.asarray(size, float)
+    dim = len(size)
+    pk = random_box(np.zeros(dim), size, psd, rng, porosity=porosity)
+    w = World(dim=dim, domain=(np.zeros(dim), size), gravity=np.zeros(dim), periodic=True,
+              local_damping=local_damping, dt_safety=dt_safety, arch=arch,
+              capacity=max(16, len(pk.radii)),
+              max_radius=float(np.max(pk.radii)) * pk.radius_expansion, **world_options)
+    mat = dict(material)
+    name = mat.pop("name", "grain")
+    w.add_material(name, **mat)
+    w.add_particles(pk.positions, pk.radii, material=name)
+    plan = GrowthPlan.for_factor(pk.radius_expansion)
+    with _recipe_friction(w, name, RECIPES[recipe].friction):
+        for _ in range(plan.increments):
+            w.set_radii(w.radii * plan.per_increment)
+            w.run(steps=relax_steps or RELAX_STEPS)
+    return w
+
+
+def cell_porosity(world) -> float:
+    """1 - solid volume / cell volume (2D: areas)."""
+    return 1.0 - solid_volume(world.radii, world.dim) / world.cell_volume()
+
+
+def prepare_periodic(test: PeriodicCellTest, material: str | None = None, recipe: str = "dense",
+                     max_steps: int = 1_000_000) -> dict:
+    """Isotropic consolidation of a periodic packing to ``test.confining`` as
+    :func:`tidem.generate.prep.prepare` does it in walls: with the recipe's
+    friction (dense: frictionless), then with the material's again.  Returns the
+    porosity, coordination number and steps."""
+    from ..generate.prep import RECIPES
+
+    w = test.w
+    name = material or w.materials[0]["name"]
+    start = w.step_count
+    with _recipe_friction(w, name, RECIPES[recipe].friction):
+        first = test.compress(max_steps)
+    done = test.compress(max_steps) and first
+    return {"converged": done, "steps": w.step_count - start, "porosity": cell_porosity(w),
+            "coordination": test.measure()["coordination"], "cell_size": w.cell_size().tolist()}
+
+
+class _recipe_friction:
+    """``with``: the material's friction set to ``friction`` (None: kept), restored at the end."""
+
+    def __init__(self, world, name: str, friction: float | None):
+        self.w, self.name, self.friction = world, name, friction
+        self.saved = world.materials[world.material_id(name)]["friction"]
+
+    def __enter__(self):
+        if self.friction is not None:
+            self.w.set_material(self.name, friction=self.friction)
+
+    def __exit__(self, *exc):
+        if self.friction is not None:
+            self.w.set_material(self.name, friction=self.saved)

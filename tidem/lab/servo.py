@@ -32,6 +32,7 @@ from ..core.contact.linear import C_ZETA, contact_stiffness_np
 from ..generate.psd import solid_volume
 
 ALPHA = 0.5              # seed 001: "in numerical simulations, alpha = 0.5"
+FEED_FORWARD_STEPS = 200  # steps the feed-forward averages the wall velocity over
 FIXED_POINT_BITS = 40    # the force sum resolves its force scale / 2**40, up to 2**23 times it
 DEFAULT_MAX_INERTIAL_NUMBER = 1e-3
 
@@ -53,9 +54,11 @@ class Servo:
 
     def __init__(self, specimen, alpha: float = ALPHA,
                  max_inertial_number: float = DEFAULT_MAX_INERTIAL_NUMBER,
-                 stress_scale: float | None = None):
+                 stress_scale: float | None = None,
+                 feed_forward_steps: float | None = FEED_FORWARD_STEPS):
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"servo alpha must be in (0, 1], got {alpha}")
+        self.feed_forward_steps = _feed_forward_steps(feed_forward_steps)
         self.specimen = specimen
         self.world = specimen.world
         self.alpha = float(alpha)
@@ -170,12 +173,22 @@ class Servo:
                 if cap is None:
                     cap = self._quasi_static_speed() * self._length_along(k, lengths)
                 want.update(mode="control", target_force=self.targets[k] * areas[k],
-                            gain=self.alpha / self._kn[k], cap=cap, group=self.groups[k])
+                            gain=self.alpha / self._kn[k], cap=cap, group=self.groups[k],
+                            feed_rate=self._feed_rate())
             change = {key: val for key, val in want.items() if sent.get(key) != val}
             if change:
                 w.set_servo(k, **change)
                 sent.update(change)
                 self._sent[k] = sent
+
+    def set_feed_forward(self, steps: float | None):
+        """Feed-forward of the wall velocity averaged over ``steps`` steps (module
+        doc); None or 0: the plain proportional law of seed 001 eq. 9-14."""
+        self.feed_forward_steps = _feed_forward_steps(steps)
+        self.refresh()
+
+    def _feed_rate(self) -> float:
+        return 0.0 if self.feed_forward_steps is None else 1.0 / self.feed_forward_steps
 
     def _stress_scale(self) -> float:
         if self.stress_scale is not None:
@@ -225,6 +238,14 @@ class Servo:
         s = self.stresses(forces, areas)
         errs = [abs(s[k] - self.targets[k]) / self.targets[k] for k in walls if self.targets[k] > 0]
         return max(errs, default=0.0)
+
+
+def _feed_forward_steps(steps):
+    if steps is None or steps == 0:
+        return None
+    if not steps > 1:
+        raise ValueError(f"servo feed_forward_steps must be > 1 (or None: off), got {steps}")
+    return float(steps)
 
 
 def _as_list(walls) -> list[int]:
