@@ -24,12 +24,16 @@ ratio once the in-row contacts open: the four-contact network left then has
 loops of four disks, which can roll as gears (measured with free rotation:
 5.07 for mu = 0.2, 14.6 instead of 28.9 for mu = 0.5).
 
-Also checked, during shearing (seed 001 eq. 9-14 servo on the lateral walls):
-sigma3 held within 0.5 % on average up to the peak and at every check while the
-array is intact (stress ratio below 90 % of the peak); the servo's lag u / G grows
-with the lateral speed, so at the onset of failure it is larger (printed).  The
-wall stresses (seed 001 eq. 4-5) and the Love-Weber stress of the particles agree
-within 2 % whenever the inertial number (seed 003) is below 1e-3.
+Also checked, during shearing (seed 001 eq. 9-14 servo on the lateral walls,
+with the feed-forward of tidem.lab.servo): sigma3 held within 0.5 % at every
+check (every 50 steps) of the shear, through the onset of failure and past the
+peak, as seed 003 §2.3 holds its confining pressure; mean and max printed.  The
+plain proportional law lags by u / G while the wall moves at u (eq. 9), which at
+the onset of failure, where the lateral walls speed up, is 1.2 % here (measured:
+mean 0.47 % / max 1.25 % for mu = 0.2, 0.26 % / 1.2 % for mu = 0.5); the
+feed-forward moves the wall at its recent speed, so only the change of speed lags.
+The wall stresses (seed 001 eq. 4-5) and the Love-Weber stress of the particles
+agree within 2 % whenever the inertial number (seed 003) is below 1e-3.
 
 Run with -s to see the measured values.
 """
@@ -111,17 +115,19 @@ def test_peak_stress_ratio_is_rowes(hex_runs, mu):
 
 @pytest.mark.parametrize("mu", MUS)
 def test_servo_holds_sigma3_while_shearing(hex_runs, mu):
+    # seed 003 §2.3: confining pressure held within 0.5 %; here at every check of the
+    # shear, the failure onset and the 2e-5 of strain past the peak included
     run = hex_runs[mu]
     s = run["summary"]
     checks = np.array(run["test"].state["checks"])          # step, eps1, ratio, sigma3
     dev = np.abs(checks[:, 3] / SIGMA3 - 1)
-    intact = checks[:, 2] < 0.9 * s["peak_stress_ratio"]
-    ipk = int(np.argmax(checks[:, 2]))
-    report(f"biaxial hex servo mu={mu}", mean_to_peak=s["sigma3_deviation_mean_to_peak"],
-           max_intact=dev[intact].max(), max_to_peak=s["sigma3_deviation_max_to_peak"],
-           mean_all=s["sigma3_deviation_mean"], max_all=s["sigma3_deviation_max"])
-    assert dev[: ipk + 1].mean() < 0.005
-    assert dev[intact].max() < 0.005
+    report(f"biaxial hex servo mu={mu}", mean=s["sigma3_deviation_mean"], max=s["sigma3_deviation_max"],
+           mean_to_peak=s["sigma3_deviation_mean_to_peak"], max_to_peak=s["sigma3_deviation_max_to_peak"],
+           checks=len(dev), checks_past_peak=int(len(dev) - 1 - np.argmax(checks[:, 2])))
+    assert s["sigma3_deviation_max"] == pytest.approx(dev.max())
+    assert dev.mean() < 0.005
+    assert dev.max() < 0.005
+    assert len(dev) - 1 > np.argmax(checks[:, 2])          # the run went past the peak
 
 
 @pytest.mark.parametrize("mu", MUS)

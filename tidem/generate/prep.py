@@ -20,6 +20,7 @@ restored sample is consolidated again at the same stress.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,6 +43,21 @@ class Recipe:
 
 
 RECIPES = {"dense": Recipe("dense", 0.0), "loose": Recipe("loose", None)}
+
+
+@contextmanager
+def recipe_friction(world, material: str, recipe: "Recipe | str", restore: float | None = None):
+    """``with``: ``material`` has the recipe's friction (dense: none; loose: its
+    own) inside, and after it ``restore`` (default: the friction it had)."""
+    rec = RECIPES[recipe] if isinstance(recipe, str) else recipe
+    saved = world.materials[world.material_id(material)]["friction"] if restore is None else restore
+    if rec.friction is not None:
+        world.set_material(material, friction=rec.friction)
+    try:
+        yield rec
+    finally:
+        if rec.friction is not None:
+            world.set_material(material, friction=saved)
 
 
 @dataclass
@@ -282,16 +298,21 @@ def expand_radii(sample: Sample, factor: float, relax_steps: int = RELAX_STEPS) 
     """Radius expansion: grow every radius by ``factor`` in increments of at
     most 5 %, each followed by ``relax_steps`` steps (tidem.cases.GrowthPlan);
     returns the porosity reached."""
-    w = sample.world
-    plan = GrowthPlan.for_factor(factor) if factor > 1.0 else None
-    if factor < 1.0:   # shrinking needs no relaxing: one go
-        w.set_radii(w.radii * factor)
-    elif plan is not None and plan.increments:
-        for _ in range(plan.increments):
-            w.set_radii(w.radii * plan.per_increment)
-            w.run(steps=relax_steps)
+    grow_radii(sample.world, factor, relax_steps)
     sample.servo.update_particles()
     return sample.porosity()
+
+
+def grow_radii(world, factor: float, relax_steps: int = RELAX_STEPS):
+    """The radius expansion of :func:`expand_radii` on a bare World (no
+    specimen: a periodic cell)."""
+    plan = GrowthPlan.for_factor(factor) if factor > 1.0 else None
+    if factor < 1.0:   # shrinking needs no relaxing: one go
+        world.set_radii(world.radii * factor)
+    elif plan is not None and plan.increments:
+        for _ in range(plan.increments):
+            world.set_radii(world.radii * plan.per_increment)
+            world.run(steps=relax_steps)
 
 
 def contract(sample: Sample, porosity: float, relax_steps: int = RELAX_STEPS) -> float:
@@ -382,15 +403,9 @@ def prepare(sample: Sample, stress: float, porosity: float | None = None,
     restore the material's friction and consolidate again.  Returns the report:
     porosity, void ratio, CN, CN_eff, effective porosity, wall stresses."""
     rec = RECIPES[recipe] if isinstance(recipe, str) else recipe
-    w = sample.world
-    if rec.friction is not None:
-        w.set_material(sample.material, friction=rec.friction)
-    try:
+    with recipe_friction(sample.world, sample.material, rec, restore=sample.friction):
         reached = densify(sample, porosity, void_ratio, method, relax_steps)
         consolidate(sample, stress, tol=tol, max_steps=max_steps)
-    finally:
-        if rec.friction is not None:
-            w.set_material(sample.material, friction=sample.friction)
     report = consolidate(sample, stress, tol=tol, max_steps=max_steps)
     report.update(recipe=rec.name, method=method, densified_porosity=reached)
     sample.report.update(report)

@@ -177,27 +177,13 @@ def build_sample(case: dict, arch: str | None = None):
     return sample, porosity
 
 
-def _with_recipe_friction(sample, recipe, action):
-    """Run ``action()`` with the recipe's friction, then restore the material's."""
-    w = sample.world
-    if recipe.friction is not None:
-        w.set_material(sample.material, friction=recipe.friction)
-    try:
-        return action()
-    finally:
-        if recipe.friction is not None:
-            w.set_material(sample.material, friction=sample.friction)
-
-
 def densify(case: dict, sample, porosity: float) -> float:
     """Densify to ``porosity`` with the recipe's friction; returns the porosity reached."""
     from ..generate import prep
 
     sp = case["specimen"]
-    recipe = prep.RECIPES[sp["recipe"]]
-    reached = _with_recipe_friction(
-        sample, recipe, lambda: prep.densify(sample, porosity, method=sp["method"],
-                                             relax_steps=sp["relax_steps"]))
+    with prep.recipe_friction(sample.world, sample.material, sp["recipe"], restore=sample.friction):
+        reached = prep.densify(sample, porosity, method=sp["method"], relax_steps=sp["relax_steps"])
     sample.growth = 1.0     # nothing is left to grow: the preparation of each run only consolidates
     return reached
 

@@ -106,8 +106,7 @@ class PeriodicCellTest:
             return self.rate_cap
         w = self.w
         r = w.radii
-        vol = r ** 3 * 4.0 / 3.0 * np.pi if self.dim == 3 else np.pi * r ** 2
-        rho = w.masses.sum() / vol.sum()
+        rho = w.masses.sum() / solid_volume(r, self.dim)
         return self.inertial_number / (2.0 * r.mean()) * np.sqrt(self.confining / rho)
 
     def _servo_rate(self, d: int, m: dict) -> float:
@@ -242,20 +241,19 @@ def periodic_sample(psd, size, porosity: float, rng, material: dict, *, recipe: 
                     local_damping: float = 0.7, dt_safety: float = 0.2, arch: str | None = None,
                     relax_steps: int | None = None, **world_options):
     """A random packing in a periodic cell of ``size`` at ``porosity``, no gravity:
-    the periodic counterpart of :func:`tidem.generate.prep.random_box_sample` and
-    :func:`~tidem.generate.prep.densify` by radius expansion.
+    the periodic counterpart of :func:`tidem.generate.prep.random_box_sample`
+    followed by :func:`~tidem.generate.prep.densify` (radius expansion).
 
     The particles are placed with shrunk radii by random insertion in the box
-    (every particle inside it, so no two images overlap across a face either),
-    then grown to the target porosity in increments of at most 5 %, relaxed after
-    each (tidem.cases.GrowthPlan), with the recipe's friction (dense: none; loose:
-    the material's, restored afterwards).  ``material``: keyword arguments of
-    ``World.add_material`` plus ``name`` (default "grain").  Returns the World; its
-    first material is the particles'."""
-    from ..cases import GrowthPlan
+    (:func:`tidem.generate.packing.random_box`: with the same ``rng`` state the
+    same cloud as ``random_box_sample`` in a box of that size), then grown to the
+    target porosity (:func:`tidem.generate.prep.grow_radii`) with the recipe's
+    friction (dense: none; loose: the material's).  ``material``: keyword
+    arguments of ``World.add_material`` plus ``name`` (default "grain").
+    Returns the World; its first material is the particles'."""
     from ..core.world import World
+    from ..generate import prep
     from ..generate.packing import random_box
-    from ..generate.prep import RECIPES, RELAX_STEPS
 
     size = np.asarray(size, float)
     dim = len(size)
@@ -268,11 +266,8 @@ def periodic_sample(psd, size, porosity: float, rng, material: dict, *, recipe: 
     name = mat.pop("name", "grain")
     w.add_material(name, **mat)
     w.add_particles(pk.positions, pk.radii, material=name)
-    plan = GrowthPlan.for_factor(pk.radius_expansion)
-    with _recipe_friction(w, name, RECIPES[recipe].friction):
-        for _ in range(plan.increments):
-            w.set_radii(w.radii * plan.per_increment)
-            w.run(steps=relax_steps or RELAX_STEPS)
+    with prep.recipe_friction(w, name, recipe):
+        prep.grow_radii(w, pk.radius_expansion, relax_steps or prep.RELAX_STEPS)
     return w
 
 
@@ -285,31 +280,77 @@ def prepare_periodic(test: PeriodicCellTest, material: str | None = None, recipe
                      max_steps: int = 1_000_000) -> dict:
     """Isotropic consolidation of a periodic packing to ``test.confining`` as
     :func:`tidem.generate.prep.prepare` does it in walls: with the recipe's
-    friction (dense: frictionless), then with the material's again.  Returns the
-    porosity, coordination number and steps."""
-    from ..generate.prep import RECIPES
+    friction (dense: frictionless), then with the material's again.  Returns
+    ``converged``, ``steps``, ``porosity``, ``CN`` (coordination number) and
+    ``cell_size``."""
+    from ..generate import prep
 
     w = test.w
     name = material or w.materials[0]["name"]
     start = w.step_count
-    with _recipe_friction(w, name, RECIPES[recipe].friction):
+    with prep.recipe_friction(w, name, recipe):
         first = test.compress(max_steps)
     done = test.compress(max_steps) and first
     return {"converged": done, "steps": w.step_count - start, "porosity": cell_porosity(w),
-            "coordination": test.measure()["coordination"], "cell_size": w.cell_size().tolist()}
+            "CN": test.measure()["coordination"], "cell_size": w.cell_size().tolist()}
 
 
-class _recipe_friction:
-    """``with``: the material's friction set to ``friction`` (None: kept), restored at the end."""
+# ---------------------------------------------------------------------- walls against cell
+def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, sigma3: float,
+                       inertial_number: float = 1e-3, max_strain: float = 0.1,
+                       post_peak_strain: float | None = 0.02, arch: str | None = None) -> dict:
+    """The same sample sheared in walls and in a periodic cell; their peak
+    friction angles.
 
-    def __init__(self, world, name: str, friction: float | None):
-        self.w, self.name, self.friction = world, name, friction
-        self.saved = world.materials[world.material_id(name)]["friction"]
+    Both start from one cloud (:func:`tidem.generate.packing.random_box` in a box of
+    ``size`` with ``np.random.default_rng(seed)``), are grown frictionless to
+    ``porosity`` (dense recipe) and consolidated to ``sigma3``, frictionless and
+    then with the material's friction.  The walled one is a :class:`~tidem.lab.biaxial.Biaxial`
+    (2D) or an :class:`~tidem.lab.biaxial.AxialCompression` of a box (3D),
+    frictionless walls, the lateral ones servoed; the periodic one a
+    :class:`PeriodicCellTest`.  Both shear along the last axis at the strain rate
+    of ``inertial_number`` at ``sigma3`` (seed 003 §2.3) to ``max_strain``, or
+    ``post_peak_strain`` past the peak.  The peak friction angle is
+    asin((sigma1 - sigma3) / (sigma1 + sigma3)) at the largest stress ratio: wall
+    stresses (seed 001 eq. 4-5) in walls, the Love-Weber stress in the cell.
 
-    def __enter__(self):
-        if self.friction is not None:
-            self.w.set_material(self.name, friction=self.friction)
+    Returns ``{"walls": {...}, "periodic": {...}, "difference_deg": phi_walls - phi_periodic}``,
+    each with n (particles), porosity, CN after consolidation, phi_peak_deg,
+    eps1_at_peak, steps, and (walls) the servo's sigma3 deviation mean and max."""
+    from ..generate import prep
+    from .biaxial import AxialCompression, Biaxial
+    from .cases import rate_for_inertial_number
 
-    def __exit__(self, *exc):
-        if self.friction is not None:
-            self.w.set_material(self.name, friction=self.saved)
+    size = np.asarray(size, float)
+    dim = len(size)
+    sample = prep.random_box_sample(psd, np.zeros(dim), size, porosity,
+                                    np.random.default_rng(seed), material, arch=arch)
+    report = prep.prepare(sample, sigma3, recipe="dense")
+    w = sample.world
+    rate = rate_for_inertial_number(w, sigma3, inertial_number)
+    cls = Biaxial if dim == 2 else AxialCompression
+    start = w.step_count
+    test = cls(sample, sigma3=sigma3, strain_rate=rate, max_strain=max_strain,
+               post_peak_strain=post_peak_strain, consolidate=False, ramp_steps=500,
+               history_every=1000)
+    test.run(None)
+    s = test.summary()
+    ratio = s["peak_stress_ratio"]
+    walls = {"n": w.n, "porosity": report["porosity"], "CN": report["CN"],
+             "phi_peak_deg": math.degrees(math.asin((ratio - 1.0) / (ratio + 1.0))),
+             "eps1_at_peak": s["eps1_at_peak"], "steps": w.step_count - start,
+             "sigma3_deviation_mean": s["sigma3_deviation_mean"],
+             "sigma3_deviation_max": s["sigma3_deviation_max"]}
+    w.destroy()
+
+    wp = periodic_sample(psd, size, porosity, np.random.default_rng(seed), material, arch=arch)
+    cell = PeriodicCellTest(wp, confining=sigma3, axial_strain_rate=rate)
+    prepared = prepare_periodic(cell)
+    start = wp.step_count
+    cell.shear(max_strain, post_peak_strain=post_peak_strain)
+    periodic = {"n": wp.n, "porosity": prepared["porosity"], "CN": prepared["CN"],
+                "phi_peak_deg": cell.peak_friction_angle(), "eps1_at_peak": cell.peak_strain,
+                "steps": wp.step_count - start, "converged": prepared["converged"]}
+    wp.destroy()
+    return {"walls": walls, "periodic": periodic,
+            "difference_deg": walls["phi_peak_deg"] - periodic["phi_peak_deg"]}

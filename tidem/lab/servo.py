@@ -32,7 +32,7 @@ from ..core.contact.linear import C_ZETA, contact_stiffness_np
 from ..generate.psd import solid_volume
 
 ALPHA = 0.5              # seed 001: "in numerical simulations, alpha = 0.5"
-FEED_FORWARD_STEPS = 200  # steps the feed-forward averages the wall velocity over
+FEED_FORWARD_STEPS = 100  # steps the feed-forward averages the wall velocity over (module doc)
 FIXED_POINT_BITS = 40    # the force sum resolves its force scale / 2**40, up to 2**23 times it
 DEFAULT_MAX_INERTIAL_NUMBER = 1e-3
 
