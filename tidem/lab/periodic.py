@@ -316,7 +316,9 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
 
     Returns ``{"walls": {...}, "periodic": {...}, "difference_deg": phi_walls - phi_periodic}``,
     each with n (particles), porosity, CN after consolidation, phi_peak_deg,
-    eps1_at_peak, steps, and (walls) the servo's sigma3 deviation mean and max."""
+    eps1_at_peak, steps, ``curve`` (eps1 and the mobilised friction angle
+    phi_deg, arrays), and (walls) the servo's sigma3 deviation mean and max."""
+    from ..calibrate.fits import mobilised_friction_angle
     from ..generate import prep
     from .biaxial import AxialCompression, Biaxial
     from .cases import rate_for_inertial_number
@@ -335,12 +337,14 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
                history_every=1000)
     test.run(None)
     s = test.summary()
-    ratio = s["peak_stress_ratio"]
+    checks = np.array(test.state["checks"], float)          # step, eps1, sigma1/sigma3, sigma3
     walls = {"n": w.n, "porosity": report["porosity"], "CN": report["CN"],
-             "phi_peak_deg": math.degrees(math.asin((ratio - 1.0) / (ratio + 1.0))),
+             "phi_peak_deg": float(mobilised_friction_angle(s["peak_stress_ratio"], 1.0)),
              "eps1_at_peak": s["eps1_at_peak"], "steps": w.step_count - start,
              "sigma3_deviation_mean": s["sigma3_deviation_mean"],
-             "sigma3_deviation_max": s["sigma3_deviation_max"]}
+             "sigma3_deviation_max": s["sigma3_deviation_max"],
+             "curve": {"eps1": checks[:, 1],
+                       "phi_deg": mobilised_friction_angle(checks[:, 2], np.ones(len(checks)))}}
     w.destroy()
 
     wp = periodic_sample(psd, size, porosity, np.random.default_rng(seed), material, arch=arch)
@@ -348,9 +352,13 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     prepared = prepare_periodic(cell)
     start = wp.step_count
     cell.shear(max_strain, post_peak_strain=post_peak_strain)
+    h = cell.history_arrays("shear")
     periodic = {"n": wp.n, "porosity": prepared["porosity"], "CN": prepared["CN"],
                 "phi_peak_deg": cell.peak_friction_angle(), "eps1_at_peak": cell.peak_strain,
-                "steps": wp.step_count - start, "converged": prepared["converged"]}
+                "steps": wp.step_count - start, "converged": prepared["converged"],
+                "curve": {"eps1": h["axial_strain"],
+                          "phi_deg": np.degrees(np.arcsin(h["mobilised_friction"]))}}
     wp.destroy()
     return {"walls": walls, "periodic": periodic,
             "difference_deg": walls["phi_peak_deg"] - periodic["phi_peak_deg"]}
+

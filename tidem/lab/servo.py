@@ -14,6 +14,27 @@ check, and cuts the run into one-step chunks.  Measured on a 2000-disk sample
 (2 CPU cores): 1.0 ms per step more than the 0.65-0.87 ms step itself (2.2-2.7x);
 the in-kernel servo costs nothing measurable (within the 10 % noise).
 
+Feed-forward (on by default, ``feed_forward_steps``; None: the plain law).  The
+proportional law lags: while its wall moves at u the stress error is
+u / G = u kn_w Nc dt / (alpha A), and at the onset of failure, where the lateral
+walls speed up, that lag exceeds 0.5 % of sigma3 (measured 1.2 % on the hexagonal
+array of tests/physics/test_lab_biaxial_hex.py).  The World therefore moves a
+controlled wall at ``u = u_ff + G (sigma - sigma_t)``, where u_ff is the wall's
+own servo velocity averaged over the last ``feed_forward_steps`` steps
+(exponentially): the prediction that the specimen keeps deforming at its recent
+rate.  The proportional term of eq. 9 then only corrects the change of that rate,
+and at a steady wall speed the lag is zero.  This is a PI controller in velocity
+form, the integral gain G / feed_forward_steps: the user still sets the servo by
+seed 001's alpha and speed cap (as PFC's servo and YADE's stress controllers are
+set, by a gain from the wall stiffness and a maximal velocity), and the only new
+knob is a time window.  Anti-windup comes with it: u_ff follows the capped
+velocity, so it never exceeds the cap, and it starts at 0 when a wall enters
+control.  The error then follows e_{k+1} = (1 - a) e_k - J_k, J_{k+1} = J_k + a e_k / N
+(a the loop gain, alpha when the gain's stiffness is right, N the window): its
+poles z^2 - (2 - a) z + 1 - a + a / N = 0 are real, no overshoot, for N >= 4 / a.
+N = 100 keeps that for a loop gain down to 0.04, i.e. for packings up to 12 times
+softer than the stiffest contact the gain is sized for.
+
 The speed cap keeps the servo quasi-static: by default a wall never moves faster
 than the speed at which the specimen would deform at the inertial number
 ``max_inertial_number`` (seed 003: I = strain rate * d * sqrt(rho / p)), i.e.
@@ -49,7 +70,8 @@ class Servo:
     under ``control`` move, the others keep their prescribed velocity.
     ``alpha``: eq. 12-14 (0.5); ``max_inertial_number``: sets the default speed cap
     (module doc); ``stress_scale`` [Pa]: the stress the default caps and force
-    resolutions are sized for (default: the largest target).
+    resolutions are sized for (default: the largest target);
+    ``feed_forward_steps``: the feed-forward's window (module doc; None: off).
     """
 
     def __init__(self, specimen, alpha: float = ALPHA,
