@@ -317,7 +317,8 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     Returns ``{"walls": {...}, "periodic": {...}, "difference_deg": phi_walls - phi_periodic}``,
     each with n (particles), porosity, CN after consolidation, phi_peak_deg,
     eps1_at_peak, steps, ``curve`` (eps1 and the mobilised friction angle
-    phi_deg, arrays), and (walls) the servo's sigma3 deviation mean and max."""
+    phi_deg, arrays), and the deviation of sigma3 from its target (mean, max;
+    walls: at the checks of the shear, cell: at its history records)."""
     from ..calibrate.fits import mobilised_friction_angle
     from ..generate import prep
     from .biaxial import AxialCompression, Biaxial
@@ -339,7 +340,7 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     s = test.summary()
     checks = np.array(test.state["checks"], float)          # step, eps1, sigma1/sigma3, sigma3
     walls = {"n": w.n, "porosity": report["porosity"], "CN": report["CN"],
-             "phi_peak_deg": float(mobilised_friction_angle(s["peak_stress_ratio"], 1.0)),
+             "phi_peak_deg": float(mobilised_friction_angle([s["peak_stress_ratio"]], [1.0])[0]),
              "eps1_at_peak": s["eps1_at_peak"], "steps": w.step_count - start,
              "sigma3_deviation_mean": s["sigma3_deviation_mean"],
              "sigma3_deviation_max": s["sigma3_deviation_max"],
@@ -356,6 +357,8 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     periodic = {"n": wp.n, "porosity": prepared["porosity"], "CN": prepared["CN"],
                 "phi_peak_deg": cell.peak_friction_angle(), "eps1_at_peak": cell.peak_strain,
                 "steps": wp.step_count - start, "converged": prepared["converged"],
+                "sigma3_deviation_mean": float(np.mean(np.abs(h["sigma3"] / sigma3 - 1.0))),
+                "sigma3_deviation_max": float(np.max(np.abs(h["sigma3"] / sigma3 - 1.0))),
                 "curve": {"eps1": h["axial_strain"],
                           "phi_deg": np.degrees(np.arcsin(h["mobilised_friction"]))}}
     wp.destroy()
