@@ -14,7 +14,11 @@ the stress error within a response time T if the packing deformed affinely:
 with k_c = f_n / overlap the contact's secant normal stiffness and l the branch
 vector (the affine normal-spring stiffness of sigma_dd against the strain along
 d).  Real packings are softer than affine, so the estimate errs on the slow side:
-the stress approaches its target in T or more.  The rate is
+the stress approaches its target in T or more.  While shearing, the servo adds a
+feed-forward: the axis's own strain rate averaged over the last
+``feed_forward_updates`` updates, so a cell that keeps dilating at a steady rate
+holds its stress without the lag rate K T of the law above (the PI law of the
+wall servo, tidem.lab.servo).  The rate is
 capped so that the inertial number ``rate d sqrt(rho / target)`` stays below
 ``inertial_number`` (quasi-static shearing, GDR MiDi 2004).
 """
@@ -26,6 +30,10 @@ import math
 import numpy as np
 
 from ..generate.psd import solid_volume
+
+# servo updates the shear's feed-forward averages its strain rates over: its poles
+# are real for a loop gain of 4 / 40 = 1 / response_servos or more (tidem.lab.servo)
+FEED_FORWARD_UPDATES = 40
 
 
 class PeriodicCellTest:
@@ -48,7 +56,8 @@ class PeriodicCellTest:
                  axis: int = -1, inertial_number: float = 1e-3,
                  max_strain_rate: float | None = None, servo_every: int = 50,
                  response_servos: float = 10.0, stress_tolerance: float = 0.005,
-                 unbalanced_tolerance: float = 0.01, record_every: int | None = None):
+                 unbalanced_tolerance: float = 0.01, record_every: int | None = None,
+                 feed_forward_updates: int | None = FEED_FORWARD_UPDATES):
         if not (world.any_periodic and all(world.periodic)):
             raise ValueError("PeriodicCellTest: the world must be periodic along every axis "
                              "(World(periodic=True))")
@@ -60,6 +69,9 @@ class PeriodicCellTest:
             raise ValueError("PeriodicCellTest: axial_strain_rate must be > 0 (compression)")
         if servo_every < 1:
             raise ValueError("PeriodicCellTest: servo_every must be >= 1 step")
+        if feed_forward_updates is not None and not feed_forward_updates > 1:
+            raise ValueError("PeriodicCellTest: feed_forward_updates must be > 1 (or None: off), "
+                             f"got {feed_forward_updates}")
         self.w = world
         self.dim = world.dim
         self.axis = range(self.dim)[axis]
@@ -73,6 +85,8 @@ class PeriodicCellTest:
         self.stress_tolerance = float(stress_tolerance)
         self.unbalanced_tolerance = float(unbalanced_tolerance)
         self.record_every = int(record_every or 10 * self.servo_every)
+        self.feed_forward_updates = feed_forward_updates
+        self._feed = np.zeros(self.dim)     # feed-forward strain rate per axis (shear only)
         self.phase = "compress"
         self.history: list[dict] = []
         self._origin = None                 # cell size at the start of the phase
@@ -115,7 +129,11 @@ class PeriodicCellTest:
         response = self.response_servos * self.servo_every * self.w.dt
         k = m["stiffness"][d]
         rate = err / (k * response) if k > 0 else np.sign(err) * cap
-        return float(np.clip(rate, -cap, cap))
+        if self.phase != "shear" or self.feed_forward_updates is None:
+            return float(np.clip(rate, -cap, cap))
+        rate = float(np.clip(self._feed[d] + rate, -cap, cap))
+        self._feed[d] += (rate - self._feed[d]) / self.feed_forward_updates
+        return rate
 
     # ------------------------------------------------------------------ protocol
     def compress(self, max_steps: int = 1_000_000) -> bool:
@@ -147,6 +165,7 @@ class PeriodicCellTest:
     def _enter(self, phase: str):
         self.phase = phase
         self._cap = self.max_strain_rate()
+        self._feed = np.zeros(self.dim)
         self._origin = self.w.cell_size()
         self._last_record = None
 
@@ -298,7 +317,8 @@ def prepare_periodic(test: PeriodicCellTest, material: str | None = None, recipe
 # ---------------------------------------------------------------------- walls against cell
 def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, sigma3: float,
                        inertial_number: float = 1e-3, max_strain: float = 0.1,
-                       post_peak_strain: float | None = 0.02, arch: str | None = None) -> dict:
+                       post_peak_strain: float | None = 0.02, lateral_rate_cap: float = 4.0,
+                       arch: str | None = None) -> dict:
     """The same sample sheared in walls and in a periodic cell; their peak
     friction angles.
 
@@ -310,7 +330,9 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     frictionless walls, the lateral ones servoed; the periodic one a
     :class:`PeriodicCellTest`.  Both shear along the last axis at the strain rate
     of ``inertial_number`` at ``sigma3`` (seed 003 §2.3) to ``max_strain``, or
-    ``post_peak_strain`` past the peak.  The peak friction angle is
+    ``post_peak_strain`` past the peak; the lateral servo may strain the sample
+    at up to ``lateral_rate_cap`` times the axial rate in both (a dense sample
+    dilates: its lateral rate exceeds the axial one).  The peak friction angle is
     asin((sigma1 - sigma3) / (sigma1 + sigma3)) at the largest stress ratio: wall
     stresses (seed 001 eq. 4-5) in walls, the Love-Weber stress in the cell.
 
@@ -333,9 +355,12 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     rate = rate_for_inertial_number(w, sigma3, inertial_number)
     cls = Biaxial if dim == 2 else AxialCompression
     start = w.step_count
+    lateral = [a for a in range(dim) if a != sample.specimen.axial_axis]
+    # each of the two walls of a lateral axis moves at most at half the cap's strain rate
+    cap = 0.5 * lateral_rate_cap * rate * float(min(size[lateral]))
     test = cls(sample, sigma3=sigma3, strain_rate=rate, max_strain=max_strain,
                post_peak_strain=post_peak_strain, consolidate=False, ramp_steps=500,
-               history_every=1000)
+               history_every=1000, servo_cap=cap)
     test.run(None)
     s = test.summary()
     checks = np.array(test.state["checks"], float)          # step, eps1, sigma1/sigma3, sigma3
@@ -349,7 +374,8 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     w.destroy()
 
     wp = periodic_sample(psd, size, porosity, np.random.default_rng(seed), material, arch=arch)
-    cell = PeriodicCellTest(wp, confining=sigma3, axial_strain_rate=rate)
+    cell = PeriodicCellTest(wp, confining=sigma3, axial_strain_rate=rate,
+                            max_strain_rate=lateral_rate_cap * rate)
     prepared = prepare_periodic(cell)
     start = wp.step_count
     cell.shear(max_strain, post_peak_strain=post_peak_strain)
