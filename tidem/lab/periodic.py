@@ -374,8 +374,12 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     w.destroy()
 
     wp = periodic_sample(psd, size, porosity, np.random.default_rng(seed), material, arch=arch)
+    # a servo ten times as quick as the default (updates every 20 steps, response
+    # 2 updates): at the default's T = 500 steps its lag rate K T exceeds sigma3
+    # itself at I = 1e-3 (measured: sigma3 30 % high on average, 55 % at most)
     cell = PeriodicCellTest(wp, confining=sigma3, axial_strain_rate=rate,
-                            max_strain_rate=lateral_rate_cap * rate)
+                            max_strain_rate=lateral_rate_cap * rate, servo_every=20,
+                            response_servos=2.0, feed_forward_updates=20, record_every=100)
     prepared = prepare_periodic(cell)
     start = wp.step_count
     cell.shear(max_strain, post_peak_strain=post_peak_strain)
