@@ -15,12 +15,15 @@ Why they should agree: the peak friction angle is a property of the material
 state (porosity, coordination, fabric) and of the contact law; the walls add a
 boundary layer about one diameter thick, looser than the bulk (the walled sample
 has the larger porosity and the smaller coordination number: measured 0.187 /
-3.51 against 0.157 / 4.09 in the cell), and frictionless walls carry no shear.
-That layer holds a fraction ~ 3 d / width of the disks, some 20 % here, so the
-difference shrinks with the size; the periodic cell has none.  A sample this
-small also scatters: two clouds (seeds 1 and 2) give differences of -2.0 and
-+0.8 degrees, so the test compares the mean over both.  Expected (issue 3):
-|mean of phi_walls - phi_periodic| < 2 degrees; each sample within 3.
+3.51 against 0.158 / 4.05 in the cell for seed 1), and frictionless walls carry
+no shear.  That layer holds a fraction ~ 3 d / width of the disks, some 20 %
+here, so the difference shrinks with the size; the periodic cell has none.  A
+sample this small also scatters (the walled peaks of seeds 1 and 2: 26.4 and
+28.0 degrees), so the test compares the mean over two clouds.  Measured
+differences: -1.50 and +0.18 degrees, mean -0.66.  Expected (issue 3):
+|mean of phi_walls - phi_periodic| < 2 degrees; each sample within 3.  Both
+servos hold sigma3 (reported): the cell's with the quicker settings of
+compare_with_walls, since at I = 1e-3 the default one lags by tens of percent.
 
 Run with -s to see the measured values; scripts/periodic_vs_walls.py runs it at a
 larger size.
