@@ -17,7 +17,11 @@ boundary layer about one diameter thick, looser than the bulk (the walled sample
 has the larger porosity and the smaller coordination number: measured 0.187 /
 3.51 against 0.158 / 4.05 in the cell for seed 1), and frictionless walls carry
 no shear.  That layer holds a fraction ~ 3 d / width of the disks, some 20 %
-here, so the difference shrinks with the size; the periodic cell has none.  A
+here; the periodic cell has none.  Not shown yet: that the agreement holds at
+larger sizes.  At 1600 disks (scripts/periodic_vs_walls.py, seed 1) the walled
+peak is 29.9 deg against the cell's 26.7 (+3.1): the walled peak grows with the
+size while the cell's stays at 26.7-27.9 deg (rigid side lines, which cannot
+bulge, are a suspect).  A
 sample this small also scatters (the walled peaks of seeds 1 and 2: 26.4 and
 28.0 degrees), so the test compares the mean over two clouds.  Measured
 differences: -1.50 and +0.18 degrees, mean -0.66.  Expected (issue 3):
