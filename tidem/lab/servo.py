@@ -14,6 +14,27 @@ check, and cuts the run into one-step chunks.  Measured on a 2000-disk sample
 (2 CPU cores): 1.0 ms per step more than the 0.65-0.87 ms step itself (2.2-2.7x);
 the in-kernel servo costs nothing measurable (within the 10 % noise).
 
+Feed-forward (on by default, ``feed_forward_steps``; None: the plain law).  The
+proportional law lags: while its wall moves at u the stress error is
+u / G = u kn_w Nc dt / (alpha A), and at the onset of failure, where the lateral
+walls speed up, that lag exceeds 0.5 % of sigma3 (measured 1.2 % on the hexagonal
+array of tests/physics/test_lab_biaxial_hex.py).  The World therefore moves a
+controlled wall at ``u = u_ff + G (sigma - sigma_t)``, where u_ff is the wall's
+own servo velocity averaged over the last ``feed_forward_steps`` steps
+(exponentially): the prediction that the specimen keeps deforming at its recent
+rate.  The proportional term of eq. 9 then only corrects the change of that rate,
+and at a steady wall speed the lag is zero.  This is a PI controller in velocity
+form, the integral gain G / feed_forward_steps: the user still sets the servo by
+seed 001's alpha and speed cap (as PFC's servo and YADE's stress controllers are
+set, by a gain from the wall stiffness and a maximal velocity), and the only new
+knob is a time window.  Anti-windup comes with it: u_ff follows the capped
+velocity, so it never exceeds the cap, and it starts at 0 when a wall enters
+control.  The error then follows e_{k+1} = (1 - a) e_k - J_k, J_{k+1} = J_k + a e_k / N
+(a the loop gain, alpha when the gain's stiffness is right, N the window): its
+poles z^2 - (2 - a) z + 1 - a + a / N = 0 are real, no overshoot, for N >= 4 / a.
+N = 100 keeps that for a loop gain down to 0.04, i.e. for packings up to 12 times
+softer than the stiffest contact the gain is sized for.
+
 The speed cap keeps the servo quasi-static: by default a wall never moves faster
 than the speed at which the specimen would deform at the inertial number
 ``max_inertial_number`` (seed 003: I = strain rate * d * sqrt(rho / p)), i.e.
@@ -32,6 +53,7 @@ from ..core.contact.linear import C_ZETA, contact_stiffness_np
 from .measures import grain_scales
 
 ALPHA = 0.5              # seed 001: "in numerical simulations, alpha = 0.5"
+FEED_FORWARD_STEPS = 100  # steps the feed-forward averages the wall velocity over (module doc)
 FIXED_POINT_BITS = 40    # the force sum resolves its force scale / 2**40, up to 2**23 times it
 DEFAULT_MAX_INERTIAL_NUMBER = 1e-3
 
@@ -48,14 +70,17 @@ class Servo:
     under ``control`` move, the others keep their prescribed velocity.
     ``alpha``: eq. 12-14 (0.5); ``max_inertial_number``: sets the default speed cap
     (module doc); ``stress_scale`` [Pa]: the stress the default caps and force
-    resolutions are sized for (default: the largest target).
+    resolutions are sized for (default: the largest target);
+    ``feed_forward_steps``: the feed-forward's window (module doc; None: off).
     """
 
     def __init__(self, specimen, alpha: float = ALPHA,
                  max_inertial_number: float = DEFAULT_MAX_INERTIAL_NUMBER,
-                 stress_scale: float | None = None):
+                 stress_scale: float | None = None,
+                 feed_forward_steps: float | None = FEED_FORWARD_STEPS):
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"servo alpha must be in (0, 1], got {alpha}")
+        self.feed_forward_steps = _feed_forward_steps(feed_forward_steps)
         self.specimen = specimen
         self.world = specimen.world
         self.alpha = float(alpha)
@@ -171,12 +196,22 @@ class Servo:
                 if cap is None:
                     cap = self._quasi_static_speed() * self._length_along(k, lengths)
                 want.update(mode="control", target_force=self.targets[k] * areas[k],
-                            gain=self.alpha / self._kn[k], cap=cap, group=self.groups[k])
+                            gain=self.alpha / self._kn[k], cap=cap, group=self.groups[k],
+                            feed_rate=self._feed_rate())
             change = {key: val for key, val in want.items() if sent.get(key) != val}
             if change:
                 w.set_servo(k, **change)
                 sent.update(change)
                 self._sent[k] = sent
+
+    def set_feed_forward(self, steps: float | None):
+        """Feed-forward of the wall velocity averaged over ``steps`` steps (module
+        doc); None or 0: the plain proportional law of seed 001 eq. 9-14."""
+        self.feed_forward_steps = _feed_forward_steps(steps)
+        self.refresh()
+
+    def _feed_rate(self) -> float:
+        return 0.0 if self.feed_forward_steps is None else 1.0 / self.feed_forward_steps
 
     def _stress_scale(self) -> float:
         if self.stress_scale is not None:
@@ -226,6 +261,14 @@ class Servo:
         s = self.stresses(forces, areas)
         errs = [abs(s[k] - self.targets[k]) / self.targets[k] for k in walls if self.targets[k] > 0]
         return max(errs, default=0.0)
+
+
+def _feed_forward_steps(steps):
+    if steps is None or steps == 0:
+        return None
+    if not steps > 1:
+        raise ValueError(f"servo feed_forward_steps must be > 1 (or None: off), got {steps}")
+    return float(steps)
 
 
 def _as_list(walls) -> list[int]:
