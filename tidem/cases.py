@@ -26,11 +26,9 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time as _time
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +36,7 @@ import yaml
 
 from . import __version__
 from . import io as tio
+from .io.packaged import builtin_names, resolve_builtin
 from .io import CaseError
 
 __all__ = ["load_case", "run_case", "resolve_case_path", "builtin_cases", "SimulationError"]
@@ -58,29 +57,14 @@ def __getattr__(name):
 
 
 # ------------------------------------------------------------------ finding cases
-def _builtin_dir():
-    return resources.files("tidem") / "data" / "cases"
-
-
 def builtin_cases() -> list[str]:
     """Names of the cases shipped with tidem (``tidem run NAME`` finds them)."""
-    folder = _builtin_dir()
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+    return builtin_names("cases")
 
 
 def resolve_case_path(name_or_path) -> Path:
     """A case file path as given, or a built-in case by bare name (``settle_2d``)."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    name = str(name_or_path)
-    if os.sep not in name and "/" not in name:
-        stem = name[:-5] if name.endswith(".yaml") else name
-        candidate = _builtin_dir() / f"{stem}.yaml"
-        if candidate.is_file():
-            return Path(str(candidate))
-    raise CaseError("", f"no case file {name!r}, and no built-in case of that name "
-                        f"(built-in: {', '.join(builtin_cases())})")
+    return resolve_builtin(name_or_path, "cases")
 
 
 def load_case(path, overrides=(), smoke: bool = False) -> dict:

@@ -265,27 +265,16 @@ def calibrate_curves(steps: LoadSteps, sim, params: list[Parameter], method: Met
 # ---------------------------------------------------------------------- from a case
 def builtin_calibrate_cases() -> list[str]:
     """Names of the calibrate cases shipped with tidem."""
-    from importlib import resources
+    from ..io.packaged import builtin_names
 
-    folder = resources.files("tidem") / "data" / "calibrate"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+    return builtin_names("calibrate")
 
 
 def resolve_calibrate_case(name_or_path) -> Path:
     """A calibrate case file as given, or a built-in one by bare name."""
-    from importlib import resources
+    from ..io.packaged import resolve_builtin
 
-    from ..io import CaseError
-
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    stem = path.name[:-5] if path.name.endswith(".yaml") else path.name
-    candidate = resources.files("tidem") / "data" / "calibrate" / f"{stem}.yaml"
-    if candidate.is_file():
-        return Path(str(candidate))
-    raise CaseError("", f"no calibrate case file {str(name_or_path)!r}, and no built-in one of that name "
-                        f"(built-in: {', '.join(builtin_calibrate_cases())})")
+    return resolve_builtin(name_or_path, "calibrate", "calibrate case")
 
 
 def prepare_lab_case(lab: dict, curves, max_strain_margin: float = 1.02) -> dict:

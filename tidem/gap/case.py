@@ -22,11 +22,10 @@ Layout (every key but ``data`` has a default)::
 from __future__ import annotations
 
 import copy
-import json
-from importlib import resources
 from pathlib import Path
 
 from ..io import CaseError
+from ..io.packaged import builtin_names, resolve_builtin
 
 __all__ = ["load_gap_case", "resolve_gap_case", "run_gap", "builtin_gap_cases"]
 
@@ -37,25 +36,16 @@ _DEFAULT_PARAMETERS = {"kn": {"initial": 3.5e7, "lower": 1e7, "upper": 2e8},
 
 
 def builtin_gap_cases() -> list[str]:
-    folder = resources.files("tidem") / "data" / "gap"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+    return builtin_names("gap")
 
 
 def resolve_gap_case(name_or_path) -> Path:
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    stem = path.name[:-5] if path.name.endswith(".yaml") else path.name
-    candidate = resources.files("tidem") / "data" / "gap" / f"{stem}.yaml"
-    if candidate.is_file():
-        return Path(str(candidate))
-    raise CaseError("", f"no gap case file {str(name_or_path)!r}, and no built-in one of that name "
-                        f"(built-in: {', '.join(builtin_gap_cases())})")
+    return resolve_builtin(name_or_path, "gap", "gap case")
 
 
 def load_gap_case(path_or_dict, overrides=(), smoke: bool = False) -> dict:
     """Read a gap case, apply ``smoke:`` and ``key.path=value`` overrides, check it."""
-    from ..io.schema import apply_overrides, deep_merge, load_yaml, set_by_path
+    from ..io.schema import apply_overrides, load_yaml, set_by_path
 
     base = None
     if isinstance(path_or_dict, dict):
