@@ -339,7 +339,10 @@ class World(ClumpMethods):
         old = self.P
         n = old.n
         data = old.to_numpy()
-        nb = self.N.export() if self.N is not None and not self._dirty_list else None
+        # the list refers to slots, which only a build permutes: it is valid (and its
+        # contact histories are to be kept) even when particles were added or moved
+        # since, as when fragments replace a broken particle during a run
+        nb = self.N.export() if self.N is not None else None
         self.P = Particles(self.dim, capacity, self.dtype, old.hist_size, old.wall_slots)
         self.P.from_numpy(data, n)
         old.destroy()
@@ -347,9 +350,15 @@ class World(ClumpMethods):
         if self.B is not None:   # the per-particle bond lists span the id capacity
             self._install_bonds(self.B.to_numpy())
 
-    def add_particles(self, positions, radii, material=0, velocities=None, group: int = 0,
-                      fixed=False) -> np.ndarray:
-        """Add disks (2D) or spheres (3D); returns their ids."""
+    def add_particles(self, positions, radii, material=0, velocities=None, group=0,
+                      fixed=False, masses=None, inertias=None,
+                      angular_velocities=None) -> np.ndarray:
+        """Add disks (2D) or spheres (3D); returns their ids (the next free ones).
+
+        ``group`` one value or one per particle.  ``masses`` / ``inertias`` default
+        to the material's density (a disk of unit thickness in 2D); given, they are
+        taken as they are (fragments of a broken particle share its mass exactly
+        while they grow to their size, tidem.breakage.frm)."""
         x = np.asarray(positions, float)
         if x.ndim == 1:
             x = x.reshape(1, -1)
@@ -368,12 +377,18 @@ class World(ClumpMethods):
             [self.material_id(material)] if np.isscalar(material) or isinstance(material, str)
             else [self.material_id(m) for m in material]), (len(x),)).astype(np.int32)
         rho = np.array([self.materials[m]["density"] for m in mat])
-        if self.dim == 3:
+        shape = 0.4 if self.dim == 3 else 0.5      # I = shape m r^2
+        if masses is not None:
+            mass = np.broadcast_to(np.asarray(masses, float), (len(x),)).copy()
+            bad = np.flatnonzero(~(mass > 0))
+            if bad.size:
+                raise ValueError(f"particle {bad[0]}: mass must be > 0, got {mass[bad[0]]}")
+        elif self.dim == 3:
             mass = rho * 4.0 / 3.0 * np.pi * r**3
-            inertia = 0.4 * mass * r**2
         else:   # disks of unit thickness, as PFC2D
             mass = rho * np.pi * r**2
-            inertia = 0.5 * mass * r**2
+        inertia = shape * mass * r**2 if inertias is None else \
+            np.broadcast_to(np.asarray(inertias, float), (len(x),)).copy()
         self._ensure_particles(len(x))
         P = self.P
         n0 = P.n
@@ -384,9 +399,12 @@ class World(ClumpMethods):
         if self.dim == 3:
             q[:, 0] = 1.0
         flags = np.where(np.broadcast_to(np.asarray(fixed, bool), (len(x),)), FIXED, 0)
-        new = {"x": x, "v": v, "w": np.zeros((len(x), self.adim)), "q": q,
+        w = np.zeros((len(x), self.adim)) if angular_velocities is None else \
+            np.asarray(angular_velocities, float).reshape(-1, self.adim)
+        new = {"x": x, "v": v, "w": np.broadcast_to(w, (len(x), self.adim)), "q": q,
                "radius": r, "mass": mass, "inertia": inertia, "material": mat,
-               "flags": flags.astype(np.int32), "group": np.full(len(x), group, np.int32),
+               "flags": flags.astype(np.int32),
+               "group": np.broadcast_to(np.asarray(group, np.int32), (len(x),)),
                "pid": ids.astype(np.int32),
                "f_ext": np.zeros((len(x), self.dim)), "t_ext": np.zeros((len(x), self.adim)),
                "wall_id": np.full((len(x), P.wall_slots), -1, np.int32),
@@ -1214,10 +1232,19 @@ class World(ClumpMethods):
 
     # ================================================================ running
     def add_callback(self, fn, every: int = 1):
-        """Call ``fn(world)`` every ``every`` steps during :meth:`run`."""
+        """Call ``fn(world)`` every ``every`` steps during :meth:`run`; returns the
+        callback's handle (its ``every`` may be changed from inside ``fn``: the next
+        call comes ``every`` steps after this one).  A callback may add particles
+        or change radii: the run rebuilds what that needs before it goes on."""
         if every < 1:
             raise ValueError("callback interval must be >= 1 step")
-        self.callbacks.append(_Callback(fn, int(every), self.step_count + int(every)))
+        cb = _Callback(fn, int(every), self.step_count + int(every))
+        self.callbacks.append(cb)
+        return cb
+
+    def remove_callback(self, handle):
+        """Stop a callback of :meth:`add_callback` (by its handle)."""
+        self.callbacks = [cb for cb in self.callbacks if cb is not handle]
 
     def run(self, steps: int | None = None, time: float | None = None, progress: bool = False):
         """Advance ``steps`` steps or ``time`` seconds of simulated time."""
@@ -1276,10 +1303,14 @@ class World(ClumpMethods):
             speed = 2.0 * math.sqrt(float(status[1])) + wall_speed
             room = half_skin - disp
             budget = 32 if speed == 0.0 else int(max(1, min(32, room / (speed * self.dt))))
-            for cb in self.callbacks:
+            for cb in list(self.callbacks):
                 if self.step_count >= cb.next_step:
                     cb.fn(self)
-                    cb.next_step = self.step_count + cb.every
+                    cb.next_step = self.step_count + max(1, int(cb.every))
+            if self._dirty_list or self._dirty_dt:   # a callback added or resized particles
+                self._prepare()
+                kernels = self._kernels()
+                step, check = kernels["step"], kernels["check"]
 
     def _max_wall_speed(self) -> float:
         # a servo sets its wall's speed inside the step: bound it by the servo's cap
@@ -1853,9 +1884,58 @@ class World(ClumpMethods):
         cell, skin, rmax = self._cell_and_skin()
         return cell <= N.cell and skin == N.skin
 
-    def set_radii(self, radii, ids=None):
+    def reserve(self, capacity: int):
+        """Make room for ``capacity`` particles now (one regrowth, contacts and their
+        histories kept), so that particles added later during a run (fragments of
+        broken particles) need no new kernels."""
+        if self.P is None:
+            self._capacity0 = max(self._capacity0, int(capacity))
+        elif int(capacity) > self.P.capacity:
+            self._regrow_particles(int(capacity))
+
+    @property
+    def capacity(self) -> int:
+        """Particles the containers hold before they must grow."""
+        return self._capacity0 if self.P is None else self.P.capacity
+
+    def set_particles(self, ids, positions=None, velocities=None, angular_velocities=None,
+                      radii=None, masses=None, inertias=None):
+        """Overwrite the state of some particles, by id (one row each, or one row
+        for all); mass and inertia are taken as given, not from the density."""
+        ids = self._checked_ids(ids, "set_particles")
+        slots = self.slots_of(ids)
+        P = self.P
+        for field, val, what, positive in (
+                (P.x, positions, "position", False), (P.v, velocities, "velocity", False),
+                (P.w, angular_velocities, "angular velocity", False),
+                (P.radius, radii, "radius", True), (P.mass, masses, "mass", True),
+                (P.inertia, inertias, "inertia", True)):
+            if val is None:
+                continue
+            full = field.to_numpy()
+            try:
+                rows = np.broadcast_to(np.asarray(val, float).reshape(
+                    (-1,) + full.shape[1:]) if full.ndim > 1 else np.asarray(val, float),
+                    full[slots].shape)
+            except ValueError:
+                raise ValueError(f"set_particles: {what} of shape {np.shape(val)} does not fit "
+                                 f"{len(ids)} particles") from None
+            bad = np.flatnonzero(~np.isfinite(rows).reshape(len(rows), -1).all(1) |
+                                 (~(rows > 0) if positive else False))
+            if bad.size:
+                raise ValueError(f"set_particles: particle {ids[bad[0]]}: {what} "
+                                 f"{rows[bad[0]]} is not {'> 0' if positive else 'finite'}")
+            full[slots] = rows
+            field.from_numpy(full)
+        if positions is not None or radii is not None:
+            self._dirty_list = True
+        if radii is not None or masses is not None or inertias is not None:
+            self._dirty_dt = True
+
+    def set_radii(self, radii, ids=None, keep_mass: bool = False):
         """Change radii at constant density (mass and inertia follow), e.g. for the
-        radius-expansion method of sample preparation."""
+        radius-expansion method of sample preparation; with ``keep_mass`` mass and
+        inertia stay as they are (fragments growing to the size of their mass)."""
         r_new = np.asarray(radii, float)
         ids = np.arange(self.n) if ids is None else np.atleast_1d(ids)
         r_new = np.broadcast_to(r_new, ids.shape)
@@ -1870,7 +1950,7 @@ class World(ClumpMethods):
         r = self.P.radius.to_numpy()
         m = self.P.mass.to_numpy()
         inertia = self.P.inertia.to_numpy()
-        scale = r_new / r[slots]
+        scale = np.ones_like(r_new) if keep_mass else r_new / r[slots]
         r[slots] = r_new
         m[slots] *= scale ** self.dim
         inertia[slots] *= scale ** (self.dim + 2)
