@@ -9,6 +9,9 @@
 * :func:`hardin_breakage`: Hardin's (1985) relative breakage B_r = B_t / B_p, the
   area between the initial and current gradation curves over the area between the
   initial curve and the cut-off size (0.074 mm for soils), on a log-size axis;
+* :func:`einav_breakage`: Einav's (2007) B_r*, the same area between the initial
+  and current curves over the area between the initial curve and the ultimate
+  fractal one, F_u = (d / d_M)^(3 - D) (D = 2.6 for rockfill, as seed 003's PSD);
 * :func:`breakage_counts`: breakage events by generation and by size.
 
 Indices are fractions (0.0106 for 1.06 %).  Masses are the particles' (equal
@@ -20,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["psd_by_mass", "sieve_sizes", "retained", "marsal_breakage", "marsal_bg",
-           "hardin_breakage", "breakage_counts"]
+           "hardin_breakage", "einav_breakage", "breakage_counts"]
 
 
 def _masses(radii, masses, dim: int) -> np.ndarray:
@@ -66,6 +69,12 @@ def marsal_bg(radii0, radii, sieves=None, masses0=None, masses=None, dim: int = 
     return float(np.sum(dw[dw > 0]))
 
 
+def _log_area(d_lo: float, d_hi: float, curve_hi, curve_lo, points: int) -> float:
+    """Integral over log10(d) from d_lo to d_hi of curve_hi(d) - curve_lo(d)."""
+    grid = np.geomspace(d_lo, d_hi, points)
+    return float(np.trapezoid(curve_hi(grid) - curve_lo(grid), np.log10(grid)))
+
+
 def hardin_breakage(radii0, radii, d_cut: float = 0.074e-3, masses0=None, masses=None,
                     dim: int = 3, points: int = 4000) -> float:
     """Hardin's relative breakage B_r = B_t / B_p over log10(d) from ``d_cut`` to the
@@ -74,12 +83,30 @@ def hardin_breakage(radii0, radii, d_cut: float = 0.074e-3, masses0=None, masses
     dmax = 2.0 * float(max(np.max(radii0), np.max(radii)))
     if not d_cut < dmax:
         raise ValueError(f"hardin_breakage: d_cut {d_cut} must be below the largest size {dmax}")
-    grid = np.geomspace(d_cut, dmax * 1.0001, points)
-    f0 = psd_by_mass(radii0, grid, masses0, dim)
-    f1 = psd_by_mass(radii, grid, masses, dim)
-    x = np.log10(grid)
-    potential = np.trapezoid(1.0 - f0, x)
-    return float(np.trapezoid(f1 - f0, x) / potential) if potential > 0 else 0.0
+    before = lambda g: psd_by_mass(radii0, g, masses0, dim)   # noqa: E731
+    now = lambda g: psd_by_mass(radii, g, masses, dim)        # noqa: E731
+    potential = _log_area(d_cut, dmax * 1.0001, np.ones_like, before, points)
+    return _log_area(d_cut, dmax * 1.0001, now, before, points) / potential \
+        if potential > 0 else 0.0
+
+
+def einav_breakage(radii0, radii, d_min: float | None = None, fractal_dimension: float = 2.6,
+                   masses0=None, masses=None, dim: int = 3, points: int = 4000) -> float:
+    """Einav's B_r* = integral (passing - passing0) / integral (F_u - passing0) over
+    log10(d) from ``d_min`` (default: the smallest size now) to the largest initial
+    size d_M, with the ultimate distribution F_u = (d / d_M)^(3 - D)."""
+    dmax = 2.0 * float(np.max(radii0)) * 1.0001
+    lo = 2.0 * float(min(np.min(radii0), np.min(radii))) if d_min is None else float(d_min)
+    if not 0 < lo < dmax:
+        raise ValueError(f"einav_breakage: d_min {lo} must be in (0, {dmax})")
+    if not 0 < fractal_dimension < 3:
+        raise ValueError(f"einav_breakage: fractal_dimension must be in (0, 3), got "
+                         f"{fractal_dimension}")
+    before = lambda g: psd_by_mass(radii0, g, masses0, dim)   # noqa: E731
+    now = lambda g: psd_by_mass(radii, g, masses, dim)        # noqa: E731
+    ultimate = lambda g: (g / dmax) ** (3.0 - fractal_dimension)   # noqa: E731
+    potential = _log_area(lo, dmax, ultimate, before, points)
+    return _log_area(lo, dmax, now, before, points) / potential if potential > 0 else 0.0
 
 
 def breakage_counts(events: list[dict], bins=None) -> dict:

@@ -32,7 +32,7 @@ __all__ = [
     "mobilised_friction_angle", "friction_angles", "mohr_coulomb_envelope",
     "dilatancy_angle", "secant_modulus_e50", "initial_tangent_modulus", "hyperbolic_fit",
     "plastic_strain_law", "fit_plastic_strain_law",
-    "power_law", "fit_power_law", "fit_pressure_dependence", "fit_janbu", "fit_resilient_modulus",
+    "power_law", "fit_power_law", "fit_weibull", "fit_pressure_dependence", "fit_janbu", "fit_resilient_modulus",
     "split_branches", "constrained_modulus", "compression_index", "oedometer_indices",
     "cycle_markers", "cyclic_measures",
 ]
@@ -438,6 +438,39 @@ def fit_power_law(x, y, x_ref: float = 1.0, method: str = "log") -> Fit:
         r2 = _r2(yy, power_law(xx, coefficient, exponent, x_ref))
     return Fit("power_law", {"coefficient": coefficient, "exponent": exponent}, r2=r2,
                n_points=int(xx.size), model=lambda v: power_law(v, coefficient, exponent, x_ref))
+
+
+def fit_weibull(strengths) -> Fit:
+    """Weibull modulus and characteristic strength of a sample of strengths:
+    survival P_s = exp(-(sigma / sigma0)^m) (seed 003 eq. 6 at one size), fitted by
+    maximum likelihood (the modulus solves the usual score equation by bisection;
+    sigma0 follows).  ``r2`` is that of the Weibull plot, ln ln(1 / P_s) against
+    ln sigma, with median ranks P_s = 1 - (i - 0.3) / (n + 0.4).  Params ``m``,
+    ``sigma0``; ``predict(sigma)`` gives P_s."""
+    where = "fit_weibull"
+    (s,) = _arrays(where, 3, strengths=strengths)
+    if np.any(s <= 0.0):
+        raise ValueError(f"{where}: strengths must be positive")
+    ln = np.log(np.sort(s))
+
+    def score(m):      # d/dm of the log-likelihood, after eliminating sigma0
+        w = np.exp(m * (ln - ln.max()))
+        return np.sum(w * ln) / np.sum(w) - 1.0 / m - ln.mean()
+
+    lo, hi = 1e-3, 1e3
+    if not score(lo) < 0 < score(hi):
+        raise ValueError(f"{where}: the strengths do not bracket a Weibull modulus")
+    for _ in range(200):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if score(mid) < 0 else (lo, mid)
+    m = math.sqrt(lo * hi)
+    sigma0 = float(np.mean(np.exp(m * ln)) ** (1.0 / m))
+    n = s.size
+    ps = 1.0 - (np.arange(1, n + 1) - 0.3) / (n + 0.4)
+    y = np.log(np.log(1.0 / ps))
+    r2 = _r2(y, m * (ln - math.log(sigma0)))
+    return Fit("weibull", {"m": m, "sigma0": sigma0}, r2=r2, n_points=int(n),
+               model=lambda v: np.exp(-(v / sigma0) ** m))
 
 
 def fit_pressure_dependence(sigma3, parameters: Mapping[str, object], pa: float = PA_SEED000,
