@@ -144,10 +144,8 @@ class ParticleStress:
         fb = ti.FieldsBuilder()
         self.sig = ti.Matrix.field(dim, dim, dt)                  # by slot
         self.q, self.strength = ti.field(dt), ti.field(dt)       # by id
-        self.mark = ti.field(ti.i32)                              # by slot
         fb.dense(ti.i, cap).place(self.sig)
         fb.dense(ti.i, cap).place(self.q, self.strength)
-        fb.dense(ti.i, cap).place(self.mark)
         self.pf, self.parm = ti.Vector.field(dim, dt), ti.Vector.field(dim, dt)
         self.pj = ti.field(ti.i32)
         fb.dense(ti.ij, (cap, slots)).place(self.pf, self.parm, self.pj)
@@ -179,7 +177,7 @@ class ParticleStress:
         dim, dtype, slots = w.dim, w.dtype, N.slots
         sig, pf, parm, pj = self.sig, self.pf, self.parm, self.pj
         rcnt, rstart, rfill, rev = self.rcnt, self.rstart, self.rfill, self.rev
-        qf, strength, over, mark = self.q, self.strength, self.over, self.mark
+        qf, strength, over = self.q, self.strength, self.over
         periodic = w.any_periodic
         cell = w.C
         vol_factor = 4.0 / 3.0 * math.pi if dim == 3 else math.pi
@@ -283,23 +281,7 @@ class ParticleStress:
                     ti.atomic_add(over[None], 1)
             return over[None]
 
-        @ti.kernel
-        def forget():
-            """End every contact of the marked slots: pair and wall histories zeroed."""
-            b = N.cur[None]
-            for i in range(P.count[None]):
-                mi = mark[i]
-                for s in range(ti.min(N.cnt[b, i], slots)):
-                    if mi != 0 or mark[N.nbr[b, i, s]] != 0:
-                        N.hist[b, i, s] = ti.Vector.zero(dtype, N.hist_size)
-                if mi != 0:
-                    for ws in ti.static(range(P.wall_slots)):
-                        P.wall_id[i, ws] = -1
-                        P.wall_hist[i, ws] = ti.Vector.zero(dtype, P.hist_size)
-            for i in range(P.count[None]):
-                mark[i] = 0
-
-        self._compute, self._forget = compute, forget
+        self._compute = compute
 
     # ------------------------------------------------------------------ host side
     def compute(self) -> int:
@@ -317,15 +299,6 @@ class ParticleStress:
         out = np.empty((w.n, w.dim, w.dim))
         out[w._pid()] = self.sig.to_numpy()[: w.n]
         return out
-
-    def end_contacts(self, ids):
-        """Zero the contact histories of particles ``ids`` (with particles and walls)."""
-        self._ensure()
-        w = self.world
-        mark = np.zeros(w.P.capacity, np.int32)
-        mark[w.slots_of(ids)] = 1
-        self.mark.from_numpy(mark)
-        self._forget()
 
 
 # ---------------------------------------------------------------------- replacement
@@ -426,6 +399,17 @@ class FragmentReplacement:
         if getattr(self.world, "frm", None) is self:
             self.world.frm = None
 
+    def reset(self):
+        """Forget the events, generations and strengths (a new test on a restored
+        sample); the next :meth:`attach` draws the strengths afresh."""
+        self.detach()
+        self.events = []
+        self.strength = np.zeros(0)
+        self.generation = np.zeros(0, np.int32)
+        self.parent = np.zeros(0, np.int64)
+        self._growing = []
+        self.checks = 0
+
     def destroy(self):
         self.detach()
         self.stress.destroy()
@@ -497,7 +481,7 @@ class FragmentReplacement:
         need = w.n + len(ids) * (k - 1)
         if need > w.capacity:    # grow while the list is valid: no contact is lost
             w.reserve(max(need, 2 * w.capacity))
-        self.stress.end_contacts(ids)
+        w.end_contacts(ids)
         strength_before = self.strength[ids].copy()
         x, v, omega = w.positions[ids], w.velocities[ids], w.angular_velocities[ids]
         r, m = w.radii[ids], w.masses[ids]
@@ -541,6 +525,7 @@ class FragmentReplacement:
         for p, pid in enumerate(ids):
             events.append({"time": w.time, "step": w.step_count, "parent": int(pid),
                            "radius": float(r[p]), "diameter": 2.0 * float(r[p]),
+                           "mass": float(m[p]),
                            "q": float(q[p]), "strength": float(strength_before[p]),
                            "position": x[p].tolist(), "generation": int(gen[p]),
                            "fragments": frag_ids[p].tolist()})
@@ -595,7 +580,8 @@ class FragmentReplacement:
     def events_table(self) -> dict:
         """The event log as arrays: time, step, parent, radius, diameter, q,
         strength, position, generation."""
-        keys = ("time", "step", "parent", "radius", "diameter", "q", "strength", "generation")
+        keys = ("time", "step", "parent", "radius", "diameter", "mass", "q", "strength",
+                "generation")
         out = {key: np.array([e[key] for e in self.events]) for key in keys}
         out["position"] = np.array([e["position"] for e in self.events]).reshape(-1, self.world.dim)
         return out
@@ -603,6 +589,33 @@ class FragmentReplacement:
     def broken(self) -> np.ndarray:
         """1 for every particle that is a fragment, 0 for an original one, by id."""
         return (self.generation > 0).astype(np.int32)
+
+    def equivalent_radii(self) -> np.ndarray:
+        """Each particle's radius at its material's density (a growing fragment's
+        final size), by id: the size a sieve sees."""
+        w = self.world
+        rho = np.array([m["density"] for m in w.materials])[w.materials_of]
+        if w.dim == 3:
+            return (w.masses / (rho * 4.0 / 3.0 * math.pi)) ** (1.0 / 3.0)
+        return np.sqrt(w.masses / (rho * math.pi))
+
+    def indices(self, radii0, masses0, sieves=None) -> dict:
+        """Breakage indices now against the gradation ``radii0``, ``masses0`` (the
+        sample when breakage began): Marsal's B_m (seed 003 eq. 11) and B_g,
+        Hardin's B_r (cut-off: the smallest size of ``radii0`` / 10) and Einav's
+        B_r* (tidem.breakage.metrics); removed particles left out."""
+        from . import metrics
+
+        w = self.world
+        on = w.active
+        r, m = self.equivalent_radii()[on], w.masses[on]
+        s = metrics.sieve_sizes(radii0) if sieves is None else sieves
+        d_cut = 0.2 * float(np.min(radii0))
+        return {"B_m": metrics.marsal_breakage(radii0, r, s, masses0, m, w.dim),
+                "B_g": metrics.marsal_bg(radii0, r, s, masses0, m, w.dim),
+                "B_r": metrics.hardin_breakage(radii0, r, d_cut, masses0, m, w.dim),
+                "B_r_einav": metrics.einav_breakage(radii0, r, d_cut, masses0=masses0, masses=m,
+                                                    dim=w.dim)}
 
     def summary(self) -> dict:
         from .metrics import breakage_counts

@@ -1893,6 +1893,56 @@ class World(ClumpMethods):
         elif int(capacity) > self.P.capacity:
             self._regrow_particles(int(capacity))
 
+    @ti.kernel
+    def _end_contacts_kernel(self, p: ti.template(), nb: ti.template(),
+                             mark: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+        """Zero the pair histories of every listed pair with a marked slot, and the
+        wall-contact slots of the marked particles (their contacts start afresh)."""
+        b = nb.cur[None]
+        for i in range(p.count[None]):
+            mi = mark[i]
+            for s in range(ti.min(nb.cnt[b, i], nb.slots)):
+                if mi != 0 or mark[nb.nbr[b, i, s]] != 0:
+                    nb.hist[b, i, s] = ti.Vector.zero(self.dtype, nb.hist_size)
+            if mi != 0:
+                for ws in ti.static(range(p.wall_slots)):
+                    p.wall_id[i, ws] = -1
+                    p.wall_hist[i, ws] = ti.Vector.zero(self.dtype, p.hist_size)
+
+    def end_contacts(self, ids):
+        """End every contact of particles ``ids``, with particles and walls: their
+        shear (and rolling) histories are zeroed, so a contact that goes on restarts
+        from no tangential force (a broken particle's fragments start afresh)."""
+        ids = self._checked_ids(ids, "end_contacts")
+        self._prepare()
+        mark = np.zeros(self.P.capacity, np.int32)
+        mark[self.slots_of(ids)] = 1
+        self._end_contacts_kernel(self.P, self.N, mark)
+
+    def remove_particles(self, ids):
+        """Take particles out of the simulation: their contacts end, they stop
+        moving and interacting (their slots are inactive; ids are never reused, so
+        ``n`` and the per-id arrays still count them: :attr:`active` tells which
+        are in).  Their mass leaves the energy sums."""
+        ids = self._checked_ids(ids, "remove_particles")
+        if self.K is not None and np.any(self.clump_of[ids] >= 0):
+            raise ValueError("remove_particles: a clump's pebble cannot be removed alone")
+        self.end_contacts(ids)
+        slots = self.slots_of(ids)
+        fl = self.P.flags.to_numpy()
+        fl[slots] |= INACTIVE
+        self.P.flags.from_numpy(fl)
+        for field in (self.P.v, self.P.w):
+            a = field.to_numpy()
+            a[slots] = 0.0
+            field.from_numpy(a)
+        self._dirty_list = True
+
+    @property
+    def active(self) -> np.ndarray:
+        """True for every particle id still in the simulation (not removed)."""
+        return (self.flags & INACTIVE) == 0
+
     @property
     def capacity(self) -> int:
         """Particles the containers hold before they must grow."""

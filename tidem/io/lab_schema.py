@@ -24,7 +24,7 @@ from .schema import (
     Union, Vector, exactly_one_of, show,
 )
 
-__all__ = ["LAB_CASE_SCHEMA", "LAB_TESTS", "OneOrMany", "is_lab_case", "TEST_SHAPES"]
+__all__ = ["LAB_CASE_SCHEMA", "BREAKAGE", "LAB_TESTS", "OneOrMany", "is_lab_case", "TEST_SHAPES"]
 
 LAB_TESTS = ("biaxial", "triaxial", "triaxial_cube", "oedometer", "cyclic_triaxial")
 
@@ -292,10 +292,39 @@ TEST = Union({
             "(seed 003 §2.4; tidem.lab.cyclic.Cyclic)"),
 }, doc="the lab test")
 
+BREAKAGE = Section({
+    "model": Param(str, "none", choices=("none", "frm"),
+                   doc="none: unbreakable particles; frm: Weibull fragment replacement by the "
+                       "Apollonian set (seed 003 §2.2; tidem.breakage.frm)"),
+    "m": Param(float, 2.65, bounds=POSITIVE, doc="Weibull modulus (seed 003 Table 1: 2.65)"),
+    "sigma0": Param(float, 12.0e6, bounds=POSITIVE, unit="Pa",
+                    doc="characteristic strength: 37 % of particles of size d0 survive this "
+                        "octahedral shear stress (seed 003 eq. 6; Table 1: 12 MPa)"),
+    "d0": Param(float, 0.028, bounds=POSITIVE, unit="m",
+                doc="diameter of the characteristic strength (seed 003 Table 1: 28 mm)"),
+    "n_d": Param(float, 3.0, bounds=NON_NEGATIVE,
+                 doc="size-effect exponent: strength ~ d^(-n_d / m) (3: McDowell & Bolton's volume effect)"),
+    "d_min": Param(float, 0.0, bounds=NON_NEGATIVE, unit="m",
+                   doc="smallest breakable diameter (seed 003: 8 mm)"),
+    "check_every": Param(int, 50, bounds=(1, None), doc="steps between the particle stress checks"),
+    "expand_stages": Param(int, 4, bounds=(1, None),
+                           doc="steps in which the fragments grow to the parent's mass (seed 003: 4)"),
+    "expand_interval": Param(int, 20, bounds=(1, None), doc="time steps between growth stages"),
+    "relax_steps": Param(int, 100, bounds=NON_NEGATIVE,
+                         doc="time steps of relaxation after the last stage, before the velocity clamp"),
+    "clamp_speed": Param(float, None, bounds=POSITIVE, unit="m/s",
+                         doc="fragments faster than this are stopped; unset = twice the larger of the "
+                             "parent's speed and the rms speed"),
+    "reserve": Param(float, 2.0, bounds=(1, None),
+                     doc="room for this multiple of the particle count made when breakage starts"),
+}, doc="crushable particles (tidem.breakage); B_m, B_r and Einav's B_r* are reported per run")
+
+
 OUTPUT = Section({
     "history_every": Param(int, 200, bounds=(1, None), doc="steps between history rows"),
     "snapshot_every": Param(int, 0, bounds=NON_NEGATIVE, doc="steps between snapshots; 0 = the end of each phase only"),
-    "snapshot_field": Param(str, "speed", choices=("speed", "contacts", "radius"), doc="colouring of snapshots"),
+    "snapshot_field": Param(str, "speed", choices=("speed", "contacts", "radius", "generation"),
+                            doc="colouring of snapshots (generation: of the fragments, with breakage)"),
     "snapshots": Param(bool, True, doc="write PNG snapshots"),
     "plots": Param(bool, True, doc="write the test's plots (needs matplotlib)"),
 }, doc="what is recorded")
@@ -310,6 +339,7 @@ LAB_CASE_SCHEMA = Section({
                         doc="contact materials (the particles', optionally the walls')"),
     "specimen": SPECIMEN,
     "test": TEST,
+    "breakage": BREAKAGE,
     "output": OUTPUT,
     "smoke": Any(default={}, doc="overrides (dotted keys allowed) applied by --smoke for a reduced-size run"),
 }, rules=[_resolve_material_names, _specimen_fits_test])

@@ -59,7 +59,7 @@ RESULT_KEYS = {
     "compression": ("q_peak", "eps1_at_q_peak", "sigma1_at_q_peak", "sigma3_at_q_peak",
                     "peak_stress_ratio", "phi_peak_deg", "phi_residual_deg", "psi_deg", "E50",
                     "sigma3_deviation_mean", "sigma3_deviation_max", "love_weber_error_max",
-                    "plastic_strain", "E_ur"),
+                    "plastic_strain", "E_ur", "B_m", "B_r", "breakages"),
     "oedometer": ("Es", "Es_unload", "Es_reload", "es_range", "Cc", "Cs", "K0", "all_settled"),
     "cyclic_triaxial": ("q_peak", "q_min", "q_max", "cycles_completed", "E_ur", "eq8", "failed"),
 }
@@ -271,6 +271,48 @@ def make_test(case: dict, sample, run: Run):
     return test
 
 
+# ---------------------------------------------------------------------- breakage
+def start_breakage(case: dict, sample):
+    """Crushable particles for one run (``breakage.model: frm``): the fragment
+    replacement of the sample's World attached (kept on the sample and reset, so
+    every run reuses its kernels), with the gradation it starts from; None when
+    the particles do not break."""
+    b = case.get("breakage") or {}
+    if b.get("model", "none") != "frm":
+        return None
+    from ..breakage import FragmentReplacement, WeibullStrength
+
+    frm = getattr(sample, "fragment_replacement", None)
+    if frm is None:
+        try:
+            frm = FragmentReplacement(
+                sample.world, WeibullStrength(m=b["m"], sigma0=b["sigma0"], d0=b["d0"], n_d=b["n_d"]),
+                d_min=b["d_min"], check_every=b["check_every"], expand_stages=b["expand_stages"],
+                expand_interval=b["expand_interval"], relax_steps=b["relax_steps"],
+                clamp_speed=b["clamp_speed"], materials=[sample.material], seed=case["seed"],
+                reserve=b["reserve"])
+        except ValueError as exc:
+            raise CaseError("breakage", str(exc)) from None
+        sample.fragment_replacement = frm
+    frm.reset()
+    frm.attach()
+    w = sample.world
+    return frm, frm.equivalent_radii()[w.active], w.masses[w.active]
+
+
+def breakage_summary(frm, radii0, masses0) -> dict:
+    """Breakage of one run: events, particles, B_m, B_g, B_r, B_r* and the size
+    distributions by mass before and after (``psd``: sieves, before, after)."""
+    from ..breakage import psd_by_mass, sieve_sizes
+
+    w = frm.world
+    sieves = sieve_sizes(radii0, d_min=0.2 * float(np.min(radii0)))
+    now = frm.equivalent_radii()[w.active]
+    psd = {"sieves": sieves, "before": psd_by_mass(radii0, sieves, masses0, w.dim),
+           "after": psd_by_mass(now, sieves, w.masses[w.active], w.dim)}
+    return {**frm.summary(), **frm.indices(radii0, masses0), "psd": psd}
+
+
 # ---------------------------------------------------------------------- results
 STRAINS = ("eps1", "eps1_mid", "eps3", "eps3_mid", "eps_v")
 
@@ -342,7 +384,9 @@ def _result_row(case: dict, run: Run, summary: dict, report: dict) -> dict:
     row = {"run": run.label}
     if run.pressure is not None:
         row["sigma3" if kind in COMPRESSION else "pressure"] = run.pressure
-    row.update({k: summary.get(k) for k in keys if k in summary})
+    flat = {**summary, **{("breakages" if k == "events" else k): v
+                          for k, v in summary.get("breakage", {}).items()}}
+    row.update({k: flat.get(k) for k in keys if k in flat})
     row.update(porosity=report.get("porosity"), void_ratio=report.get("void_ratio"),
                CN=report.get("CN"))
     return row
@@ -494,11 +538,19 @@ def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: l
     report = consolidate(case, sample, run.stress, densified)
     t1, step1 = _time.perf_counter(), w.step_count
     test = make_test(case, sample, run)
-    test.run(out / run.label)
+    crushing = start_breakage(case, sample)
+    try:
+        test.run(out / run.label)
+    finally:
+        if crushing is not None:
+            crushing[0].detach()
+    summary = run_summary(case, test)
+    if crushing is not None:
+        summary["breakage"] = breakage_summary(*crushing)
     tests.append(test)
     return {"label": run.label, "folder": run.label, "pressure": run.pressure,
             "consolidation_stress": run.stress, "strain_rate": getattr(test, "strain_rate", None),
-            "preparation": report, "summary": run_summary(case, test),
+            "preparation": report, "summary": summary,
             "steps": {"consolidation": step1 - step0, "test": w.step_count - step1},
             "seconds": {"consolidation": round(t1 - t0, 3),
                         "test": round(_time.perf_counter() - t1, 3)}}

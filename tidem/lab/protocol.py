@@ -79,9 +79,9 @@ class LabTest:
         for label, val in (("history_every", history_every), ("check_every", check_every)):
             if not (isinstance(val, (int, np.integer)) and val >= 1):
                 raise ValueError(f"{self.name}: {label} must be a whole number >= 1, got {val}")
-        if snapshot_field not in ("speed", "contacts", "radius"):
+        if snapshot_field not in ("speed", "contacts", "radius", "generation"):
             raise ValueError(f"{self.name}: snapshot_field {snapshot_field!r} is not one of "
-                             "speed, contacts, radius")
+                             "speed, contacts, radius, generation")
         self.sample = sample
         self.world = sample.world
         self.specimen = sample.specimen
@@ -218,6 +218,10 @@ class LabTest:
             values, label = np.linalg.norm(w.velocities, axis=1), "speed [m/s]"
         elif self.snapshot_field == "radius":
             values, label = r, "radius [m]"
+        elif self.snapshot_field == "generation":   # crushable particles (tidem.breakage)
+            frm = getattr(w, "frm", None)
+            values = np.zeros(w.n) if frm is None else frm.generation[: w.n].astype(float)
+            label = "fragment generation"
         else:
             c = w.contacts()
             values = np.bincount(np.concatenate([c["i"], c["j"]]), minlength=w.n).astype(float)
