@@ -99,12 +99,7 @@ def _plots(out: Path, summaries: dict, rows: list[dict]):
     ax.plot(s3, [100 * (r["B_m"] or 0) for r in rows], "o-", label="B_m (Marsal, seed 003 eq. 11)")
     ax.plot(s3, [100 * (r["B_r"] or 0) for r in rows], "s-", label="B_r (Hardin)")
     ax.plot(s3, [100 * (r["B_r_einav"] or 0) for r in rows], "^-", label="B_r* (Einav)")
-    ax.set_xlabel("sigma3 [kPa]")
-    ax.set_ylabel("breakage index [%]")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "frm_breakage.png", dpi=120)
-    plt.close(fig)
+    _finish(fig, ax, out / "frm_breakage.png", "sigma3 [kPa]", "breakage index [%]")
 
     fig, ax = plt.subplots(figsize=(5, 3.6))
     for k, run in enumerate(summaries["frm"]["runs"]):
@@ -115,11 +110,17 @@ def _plots(out: Path, summaries: dict, rows: list[dict]):
                             "k--", label="before")
             ax.semilogx(np.asarray(psd["sieves"]) * 1e3, 100 * np.asarray(psd["after"]),
                         color=colours[k], label=f"after, {run['pressure'] / 1e3:g} kPa")
-    ax.set_xlabel("sieve size [mm]")
-    ax.set_ylabel("passing by mass [%]")
+    _finish(fig, ax, out / "frm_psd.png", "sieve size [mm]", "passing by mass [%]")
+
+
+def _finish(fig, ax, path: Path, xlabel: str, ylabel: str):
+    import matplotlib.pyplot as plt
+
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "frm_psd.png", dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 

@@ -129,6 +129,18 @@ def test_replacement_keeps_mass_and_momentum(crushing):
     assert m.sum() == pytest.approx(c["mass_total"], rel=1e-12)
 
 
+def _by_contact(f):
+    """Pair and wall contacts as sorted keys with their forces (the list order
+    follows the slots, which a rebuild permutes); a pair's force seen from its
+    smaller id."""
+    lo, hi = np.minimum(f["i"], f["j"]), np.maximum(f["i"], f["j"])
+    sign = np.where(f["i"] < f["j"], 1.0, -1.0)[:, None]
+    pair = np.lexsort((hi, lo))
+    wall = np.lexsort((f["wall"], f["wall_particle"]))
+    return [(np.c_[lo, hi][pair], (sign * f["force"])[pair]),
+            (np.c_[f["wall_particle"], f["wall"]][wall], f["wall_force"][wall])]
+
+
 def test_growth_keeps_contacts_and_counts(crushing):
     c = crushing
     w, frm = c["world"], c["frm"]
@@ -136,10 +148,9 @@ def test_growth_keeps_contacts_and_counts(crushing):
     # attaching grew the containers; every pair and wall contact kept, force and all
     assert c["capacity_attached"] > c["capacity_before"]
     assert len(a["i"]) >= 5 and len(a["wall_particle"]) >= 800
-    for key in ("i", "j", "wall_particle", "wall"):
-        assert np.array_equal(a[key], b[key]), key
-    assert np.abs(a["force"] - b["force"]).max() == 0.0
-    assert np.abs(a["wall_force"] - b["wall_force"]).max() == 0.0
+    for (ka, fa), (kb, fb) in zip(_by_contact(a), _by_contact(b)):
+        assert np.array_equal(ka, kb)
+        assert np.abs(fa - fb).max() < 1e-12 * np.abs(fa).max()
     # the run broke (nearly) all 400 and grew the containers again on the way
     broken = [e for e in frm.events if e["parent"] not in c["free"]]
     assert len(broken) >= 390

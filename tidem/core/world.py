@@ -347,6 +347,8 @@ class World(ClumpMethods):
         self.P.from_numpy(data, n)
         old.destroy()
         self._replace_neighbor_list(self.P.capacity, nb, n)
+        if nb is not None:       # the carried list is the previous one: build the current
+            self._dirty_list = True
         if self.B is not None:   # the per-particle bond lists span the id capacity
             self._install_bonds(self.B.to_numpy())
 
