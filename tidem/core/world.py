@@ -533,7 +533,7 @@ class World(ClumpMethods):
     # ================================================================ time step
     def critical_timestep(self) -> float:
         """Critical step of the centred-difference scheme, PFC style:
-        ``min(sqrt(m/kn), sqrt(I/(ks r^2 + k_r)))`` over free particles, with the
+        ``min(sqrt(m/kn), sqrt(I/(ks r^2 + k_r)))`` over free particles (not removed), with the
         stiffest contact a particle can form (k_r: the rolling spring where rolling
         friction is on); a bonded particle adds its stiffest bond to that contact.
         Clumps from their own mass and principal moments
@@ -548,7 +548,8 @@ class World(ClumpMethods):
         cls = law_class(self.contact_model)
         tab = cls.pair_table(self.materials)
         dt = self._clump_critical_timestep(tab)
-        free = self.P.flags.to_numpy()[:n] & CLUMP_MEMBER == 0   # clumps: their own estimate
+        # clumps: their own estimate; removed particles take no part
+        free = self.P.flags.to_numpy()[:n] & (CLUMP_MEMBER | INACTIVE) == 0
         if not free.any():
             return dt
         kn_p, kr_p = np.zeros(n), np.zeros(n)
