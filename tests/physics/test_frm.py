@@ -30,6 +30,10 @@ import pytest
 from tidem.breakage import FragmentReplacement, WeibullStrength, crushing_force
 from tidem.calibrate.fits import fit_weibull
 
+# four thousand steps with 800 stress checks and two container growths (each one
+# compiles the kernels again): minutes with a cold cache, so out of the default run
+pytestmark = pytest.mark.slow
+
 R1, R2 = 0.005, 0.010
 KN = 3.0e6
 LAW = WeibullStrength(m=2.65, sigma0=1.0e6, d0=2 * R1, n_d=3.0)
