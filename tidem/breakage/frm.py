@@ -167,6 +167,9 @@ class ParticleStress:
         self._strength_host = np.asarray(strength, float)
         if self._tree is None:
             return
+        if self.strength.shape[0] != self.world.P.capacity:   # the world grew: new fields
+            self.destroy()                                      # at the next compute
+            return
         full = np.full(self.world.P.capacity, math.inf)
         full[: len(strength)] = strength
         self.strength.from_numpy(full)
