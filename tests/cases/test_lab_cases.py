@@ -14,10 +14,12 @@ from PIL import Image
 from tidem import cli
 from tidem.cases import builtin_cases, load_case, resolve_case_path
 from tidem.io import read_history
-from tidem.io.lab_schema import LAB_CASE_SCHEMA, TEST_SHAPES
+from tidem.io.lab_schema import LAB_CASE_SCHEMA, OWN_SPECIMENS, TEST_SHAPES
 from tidem.lab.cases import RENAMES, RUNNER_KEYS, TEST_CLASSES, plan_runs
 
-LAB_CASES = [name for name in builtin_cases() if "test" in load_case(name)]
+# the tests that prepare a sample (a crushing test makes its own specimens: test_crushing_case.py)
+LAB_CASES = [name for name in builtin_cases()
+             if "test" in load_case(name) and load_case(name)["test"]["type"] not in OWN_SPECIMENS]
 EXPECTED = {"biaxial_2d": "biaxial", "triaxial_3d": "triaxial", "triaxial_cube_3d": "triaxial_cube",
             "oedometer_3d": "oedometer", "cyclic_triaxial_3d": "cyclic_triaxial"}
 PLOTS = {"biaxial": {"q_eps1.png", "stress_ratio.png", "mohr.png"},
@@ -103,6 +105,16 @@ def test_runner_keys_default_as_the_classes_do():
     (["validate", "oedometer_3d", "--set", "materials[0].rolling_friction=0.1"],
      "materials[0].rolling_friction: only used with contact: rolling"),
     (["run", "biaxial_2d", "--out", "unused", "--steps", "10"], "--steps: a lab test runs to the end"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.method=expansion"],
+     "specimen.method: clumps cannot grow"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.grains.pebbles=1"],
+     "specimen.grains.pebbles: 1 pebbles do not touch at aspect ratio 1.8"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.grains={type: angular, shape: cube}"],
+     "specimen.grains.shape: 'cube' is not a 2D shape"),
+    (["validate", "biaxial_clumps_2d", "--set", "specimen.grains.type=sphere"],
+     "specimen.grains.type: 'sphere' is not one of elongated, angular"),
+    (["validate", "triaxial_3d", "--set", "specimen.grains={type: elongated}"],
+     "specimen.grains: clumps are placed in box specimens only"),
 ])
 def test_bad_lab_input_is_one_line_naming_the_key(argv, fragment, capsys, tmp_path):
     argv = [str(tmp_path / a) if a == "unused" else a for a in argv]

@@ -23,8 +23,9 @@ import numpy as np
 
 from .atomic import atomic_open
 
-__all__ = ["plot_xy", "plot_triaxial", "plot_stress_ratio", "plot_oedometer", "plot_hysteresis",
-           "plot_plastic_strain", "plot_mohr_circles"]
+__all__ = ["plot_xy", "plot_triaxial", "plot_calibration_fit", "plot_stress_ratio", "plot_oedometer",
+           "plot_hysteresis", "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement",
+           "plot_marsal"]
 
 _STRESS_UNITS = {"Pa": 1.0, "kPa": 1e-3, "MPa": 1e-6}
 _BRANCH_COLOURS = {"loading": "C0", "unloading": "C1", "reloading": "C2"}
@@ -274,4 +275,80 @@ def plot_mohr_circles(path: str | os.PathLike, sigma1, sigma3, *, cohesion: floa
         axes.set_title(title)
     _finish(axes, f"normal stress sigma [{stress_unit}]", f"shear stress tau [{stress_unit}]",
             legend=labels is not None or cohesion is not None)
+    return _save(figure, path)
+
+
+def plot_calibration_fit(path: str | os.PathLike, curves: Sequence[Mapping[str, object]], *,
+                         stress_unit: str = "kPa", title: str = "", dpi: int = 110) -> Path:
+    """Measured (markers) against calibrated (lines) q-eps1 and, where both have
+    it, eps_v-eps1, one colour per curve.  Each entry of ``curves``: ``label``,
+    ``measured`` and ``simulated`` mappings of ``eps1``, ``q`` (Pa), ``eps_v``."""
+    scale = _scale("plot_calibration_fit", stress_unit)
+    figure, (aq, av) = _figure((10.0, 4.2), dpi, ncols=2)
+    for k, c in enumerate(curves):
+        colour = f"C{k % 10}"
+        for kind, style in (("measured", dict(marker="o", ls="none", ms=3.5, mfc="none")),
+                            ("simulated", dict(ls="-", lw=1.6))):
+            data = c[kind]
+            e1, q = _columns("plot_calibration_fit", f"{c['label']} {kind}", eps1=data["eps1"], q=data["q"])
+            aq.plot(100.0 * e1, scale * q, color=colour, label=f"{c['label']} {kind}", **style)
+            if data.get("eps_v") is not None:
+                av.plot(100.0 * e1, 100.0 * np.asarray(data["eps_v"], float), color=colour, **style)
+    _finish(aq, "axial strain eps1 [%]", f"deviator q [{stress_unit}]", True)
+    _finish(av, "axial strain eps1 [%]", "volumetric strain eps_v [%] (contraction +)", False)
+    if title:
+        figure.suptitle(title)
+    return _save(figure, path)
+
+
+def plot_force_displacement(path: str | os.PathLike, curves: Mapping[str, Sequence], *,
+                            peaks: tuple[object, object] | None = None, force_unit: str = "kN",
+                            title: str = "", figsize: tuple[float, float] = (6.4, 4.8),
+                            dpi: int = 100) -> Path:
+    """Crushing tests: load against platen displacement, one line per specimen.
+
+    ``curves`` maps a label to ``(displacement [m], force [N])``; ``peaks`` (optional)
+    gives the crushing points ``(displacements, loads)`` of every specimen, marked
+    as circles.  Displacements are shown in mm."""
+    where = "plot_force_displacement"
+    scale = {"N": 1.0, "kN": 1e-3, "MN": 1e-6}.get(force_unit)
+    if scale is None:
+        raise ValueError(f"{where}: force_unit must be one of N, kN, MN, got {force_unit!r}")
+    data = {label: _columns(where, f"curve {label!r}", u=c[0], f=c[1]) for label, c in curves.items()}
+    figure, (axes,) = _figure(figsize, dpi)
+    for k, (label, (u, f)) in enumerate(data.items()):
+        axes.plot(1e3 * u, scale * f, color=f"C{k % 10}", label=label, lw=1.0)
+    if peaks is not None:
+        u, f = _columns(where, "peaks", u=peaks[0], f=peaks[1])
+        axes.plot(1e3 * u, scale * f, "o", color="k", markerfacecolor="none", label="crushing load")
+    if title:
+        axes.set_title(title)
+    _finish(axes, "platen displacement [mm]", f"load [{force_unit}]", legend=0 < len(data) <= 12)
+    return _save(figure, path)
+
+
+def plot_marsal(path: str | os.PathLike, sizes, loads, laws: Mapping[str, tuple] | None = None, *,
+                crushed=None, title: str = "", figsize: tuple[float, float] = (6.4, 4.8),
+                dpi: int = 100) -> Path:
+    """Crushing load against stone size on log-log axes (Marsal's plot, seed 004
+    eq. 1): every specimen as a point (hollow where it did not crush: its largest
+    load), and each law of ``laws`` (label -> ``(eta, lambda)``) as the line
+    ``P = eta d^lambda`` over the sizes.  Sizes in cm, loads in kN."""
+    where = "plot_marsal"
+    d, p = _columns(where, "specimens", sizes=sizes, loads=loads)
+    if np.any(d <= 0) or np.any(p <= 0):
+        raise ValueError(f"{where}: sizes and loads must be > 0 on log axes")
+    ok = np.ones(d.shape, bool) if crushed is None else np.asarray(crushed, bool).reshape(d.shape)
+    figure, (axes,) = _figure(figsize, dpi)
+    axes.loglog(1e2 * d[ok], 1e-3 * p[ok], "o", color="k", label="crushing load")
+    if not ok.all():
+        axes.loglog(1e2 * d[~ok], 1e-3 * p[~ok], "o", color="k", markerfacecolor="none",
+                    label="not crushed (largest load)")
+    span = np.geomspace(d.min() / 1.2, d.max() * 1.2, 50)
+    for k, (label, (eta, exponent)) in enumerate((laws or {}).items()):
+        axes.loglog(1e2 * span, 1e-3 * eta * span**exponent, color=f"C{k % 10}",
+                    ls="-" if k == 0 else "--", label=f"{label}: P = {eta:.4g} d^{exponent:.3g}")
+    if title:
+        axes.set_title(title)
+    _finish(axes, "stone size d [cm]", "crushing load P [kN]", legend=True)
     return _save(figure, path)

@@ -39,7 +39,7 @@ from ..io import CaseError
 from ..io.schema import show
 from . import measures as M
 
-__all__ = ["run_lab_case", "build_sample", "make_test", "plan_runs", "RENAMES", "RUNNER_KEYS",
+__all__ = ["run_lab_case", "write_resolved", "write_summary", "build_sample", "make_test", "plan_runs", "RENAMES", "RUNNER_KEYS",
            "TEST_CLASSES", "COMPRESSION", "class_options", "rate_for_inertial_number"]
 
 # test type -> (module of tidem.lab, class)
@@ -92,18 +92,8 @@ def plan_runs(case: dict) -> list[Run]:
 
 # ---------------------------------------------------------------------- the sample
 def _material_kwargs(case: dict, name: str) -> dict:
-    """``World.add_material`` keywords of a resolved case material, plus ``name``.
-
-    Every engine key of the material section is passed on, so keys the engine's
-    materials gain (rolling resistance: ``rolling_friction``, ``rolling_stiffness``)
-    need only their declaration in :data:`tidem.io.case_schema.MATERIAL`."""
-    m = next(m for m in case["materials"] if m["name"] == name)
-    # restitution is already resolved into damping_ratio; the law is chosen per World
-    props = {k: v for k, v in m.items() if k not in ("restitution", "contact") and v is not None}
-    if props["stiffness"] == "modulus":
-        props.pop("kn", None)
-        props.pop("ks", None)
-    return props
+    """``World.add_material`` keywords of the case material ``name`` (tidem.io.material_kwargs)."""
+    return tio.material_kwargs(next(m for m in case["materials"] if m["name"] == name))
 
 
 def _porosity(case: dict, psd) -> float:
@@ -140,6 +130,16 @@ def _psd(case: dict):
     return psd
 
 
+def _template(case: dict):
+    """The clump template of ``specimen.grains`` (tidem.generate.clumps)."""
+    from ..generate.clumps import template_from_spec
+
+    try:
+        return template_from_spec(case["specimen"]["grains"], case["dim"])
+    except ValueError as exc:
+        raise CaseError("specimen.grains", str(exc)) from None
+
+
 def build_sample(case: dict, arch: str | None = None):
     """The placed (not yet densified) sample of a case: a
     :class:`tidem.generate.prep.Sample`, and the porosity it is to be densified to."""
@@ -157,7 +157,11 @@ def build_sample(case: dict, arch: str | None = None):
                "wall_material": wall, "contact": case["materials"][0]["contact"]}
     rng = np.random.default_rng(case["seed"])
     try:
-        if sp["shape"] == "box":
+        if sp["grains"] is not None:
+            sample = prep.random_box_clump_sample(_template(case), psd, np.zeros(dim),
+                                                  np.asarray(sp["size"], float), porosity, rng,
+                                                  material, **options)
+        elif sp["shape"] == "box":
             sample = prep.random_box_sample(psd, np.zeros(dim), np.asarray(sp["size"], float),
                                             porosity, rng, material, method=sp["method"], **options)
         else:
@@ -177,27 +181,13 @@ def build_sample(case: dict, arch: str | None = None):
     return sample, porosity
 
 
-def _with_recipe_friction(sample, recipe, action):
-    """Run ``action()`` with the recipe's friction, then restore the material's."""
-    w = sample.world
-    if recipe.friction is not None:
-        w.set_material(sample.material, friction=recipe.friction)
-    try:
-        return action()
-    finally:
-        if recipe.friction is not None:
-            w.set_material(sample.material, friction=sample.friction)
-
-
 def densify(case: dict, sample, porosity: float) -> float:
     """Densify to ``porosity`` with the recipe's friction; returns the porosity reached."""
     from ..generate import prep
 
     sp = case["specimen"]
-    recipe = prep.RECIPES[sp["recipe"]]
-    reached = _with_recipe_friction(
-        sample, recipe, lambda: prep.densify(sample, porosity, method=sp["method"],
-                                             relax_steps=sp["relax_steps"]))
+    with prep.recipe_friction(sample.world, sample.material, sp["recipe"], restore=sample.friction):
+        reached = prep.densify(sample, porosity, method=sp["method"], relax_steps=sp["relax_steps"])
     sample.growth = 1.0     # nothing is left to grow: the preparation of each run only consolidates
     return reached
 
@@ -229,9 +219,8 @@ def _test_class(kind: str):
 def rate_for_inertial_number(world, pressure: float, inertial: float) -> float:
     """The strain rate whose inertial number at ``pressure`` is ``inertial``
     (seed 003 §2.3: I = rate d sqrt(rho / p), d the mean diameter)."""
-    r = world.radii
-    density = float(np.sum(world.masses)) / float(M.particle_volume(r, world.dim).sum())
-    return inertial / M.inertial_number(1.0, 2.0 * float(np.mean(r)), density, pressure)
+    d_mean, density = M.grain_scales(world)     # clumps: equivalent diameters, their volumes
+    return inertial / M.inertial_number(1.0, d_mean, density, pressure)
 
 
 def class_options(case: dict) -> dict:
@@ -479,15 +468,17 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
     from ..core import SimulationError
     from .protocol import ProtocolError
 
+    if case["test"]["type"] == "crushing":     # clusters of its own, no sample to prepare
+        from .crushing import run_crushing_case
+
+        return run_crushing_case(case, out_dir, arch=arch, log=log)
     log = log or (lambda message: None)
     t_start = _time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     runs = plan_runs(case)
     _clear_outputs(out, runs)
-    tio.atomic_write_text(out / "case.resolved.yaml",
-                          "# the case as run: defaults filled, --smoke and --set applied\n"
-                          + yaml.safe_dump(case, sort_keys=False, default_flow_style=None))
+    write_resolved(out, case)
     sample, porosity = build_sample(case, arch)
     w = sample.world
     timings = {"build_s": _time.perf_counter() - t_start}
@@ -517,7 +508,7 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
                 log("matplotlib is not installed: plots skipped (pip install 'tidem[plot]')")
         timings["total_s"] = _time.perf_counter() - t_start
         summary = {"case": case["name"], "test": case["test"]["type"], "dim": case["dim"],
-                   "n_particles": w.n, "dt": w.dt,
+                   "n_particles": w.n, "n_clumps": w.n_clumps, "dt": w.dt,
                    "steps": densify_steps + sum(sum(r["steps"].values()) for r in records),
                    "specimen": {"shape": case["specimen"]["shape"], "size": case["specimen"]["size"],
                                 "target_porosity": porosity, "densified_porosity": densified},
@@ -525,11 +516,23 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
                    "wall_seconds": round(timings["total_s"], 3),
                    "timings": {k: round(v, 3) for k, v in timings.items()},
                    "arch": w.arch, "tidem_version": __version__}
-        summary = _jsonable(summary)
-        tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-        return summary
+        return write_summary(out, summary)
     finally:
         w.destroy()
+
+
+def write_resolved(out: Path, case: dict) -> None:
+    """``case.resolved.yaml``: the case as run, which runs again as it is."""
+    tio.atomic_write_text(out / "case.resolved.yaml",
+                          "# the case as run: defaults filled, --smoke and --set applied\n"
+                          + yaml.safe_dump(case, sort_keys=False, default_flow_style=None))
+
+
+def write_summary(out: Path, summary: dict) -> dict:
+    """``summary.json`` in plain JSON types; returns the summary as written."""
+    summary = tio.jsonable(summary)
+    tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
 
 
 def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: list) -> dict:
@@ -554,20 +557,3 @@ def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: l
             "steps": {"consolidation": step1 - step0, "test": w.step_count - step1},
             "seconds": {"consolidation": round(t1 - t0, 3),
                         "test": round(_time.perf_counter() - t1, 3)}}
-
-
-def _jsonable(value):
-    """Plain JSON types: numpy values as numbers and lists, tuples as lists, NaN as null."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items() if not callable(v)}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.bool_,)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
