@@ -49,6 +49,7 @@ def test_bad_material_file_is_a_one_line_error(tmp_path, capsys):
     assert code == 2 and err.count("\n") == 1 and "material.friction" in err
 
 
+@pytest.mark.slow   # a slope case run end to end: about a minute
 def test_weak_steep_slope_from_a_material_file_is_unstable(tmp_path, capsys):
     # a weak material (contact friction 0.3, no rolling resistance: phi well below
     # 66 deg) as tidem calibrate writes it

@@ -32,6 +32,7 @@ def batch(arch):
 
 
 @pytest.mark.parametrize("eta, exponent", [(5.0e5, 1.3), (1.6e6, 1.7)])   # P(5 cm) = 10 kN
+@pytest.mark.slow   # two Marsal calibrations of three cluster sizes: over a minute
 def test_calibrated_clusters_crush_on_marsal_law(batch, eta, exponent):
     target = M.MarsalLaw(eta, exponent)
     res = M.calibrate(target, None, SIZES, FIRST_GUESS, MATERIAL, dim=2, thickness="size",

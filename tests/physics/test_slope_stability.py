@@ -46,6 +46,7 @@ def _slope(fill, beta):
     return judge(fill, TH, max_steps=8000, check_every=500, release=release)
 
 
+@pytest.mark.slow   # builds and settles a 300-disk fill, then two carved slopes: minutes cold
 def test_slope_stands_well_below_phi_and_fails_well_above(fill):
     gentle, steep = _slope(fill, 15.0), _slope(fill, 60.0)
     print(f"[verify] slope 15 deg: {gentle.verdict} (FoS tan28/tan15 = "

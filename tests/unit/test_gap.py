@@ -75,6 +75,7 @@ def test_case_errors_name_the_key():
         load_gap_case({"data": {"withheld": {"effect": None}}, "colour": 1})
 
 
+@pytest.mark.slow   # the gap CLI smoke: about a minute
 def test_tidem_gap_smoke_finds_the_withheld_rolling_resistance(tmp_path):
     # gap_biaxial_2d: data with rolling resistance mu_r = 0.3 the diagnosis is not told of
     from tidem.cli import main
