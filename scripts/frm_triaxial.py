@@ -3,7 +3,7 @@ figures and numbers of docs/breakage/frm.md.
 
     python scripts/frm_triaxial.py                   # the built-in case triaxial_frm_3d
     python scripts/frm_triaxial.py --smoke           # its smoke size (one pressure, 1 %)
-    python scripts/frm_triaxial.py --set test.max_strain=0.04 --out /tmp/frm
+    python scripts/frm_triaxial.py --set test.max_strain=0.04 --out out/frm
 
 Runs the case twice on the same sample (same seed): ``breakage.model: frm`` and
 ``none``; draws q and eps_v against eps1 for every pressure, both ways
