@@ -16,7 +16,7 @@ pytest.importorskip("taichi")
 
 @pytest.fixture(scope="session")
 def arch():
-    """The Taichi arch every world of this session runs on."""
+    """The Taichi arch every world of this test run uses."""
     from tidem import backend
 
     return backend.arch()
