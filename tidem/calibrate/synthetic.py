@@ -36,6 +36,20 @@ __all__ = ["ClosedFormBiaxial"]
 FAILURE_RATIO = 0.9
 
 
+def noisy_curves(pressures, eps, curve, noise: float = 0.0, rng=None) -> list[dict]:
+    """The closed-form models' curves in the simulators' layout: ``curve(sigma3)``
+    gives q and eps_v on ``eps``; with ``rng``, relative scatter ``noise`` on q and
+    ``noise`` times the largest |eps_v| on eps_v (packing-like scatter)."""
+    out = []
+    for s3 in pressures:
+        q, eps_v = curve(float(s3))
+        if rng is not None:
+            q = q * (1.0 + noise * rng.standard_normal(q.size))
+            eps_v = eps_v + noise * np.max(np.abs(eps_v)) * rng.standard_normal(eps.size)
+        out.append({"sigma3": float(s3), "eps1": eps.tolist(), "q": q.tolist(), "eps_v": eps_v.tolist()})
+    return out
+
+
 @dataclass
 class ClosedFormBiaxial:
     """Curves at ``pressures`` [Pa] up to ``max_strain`` (``points`` per curve);
@@ -64,16 +78,13 @@ class ClosedFormBiaxial:
         sin_phi = 1.2 * mu / (1.0 + 1.2 * mu)
         eps = np.linspace(0.0, self.max_strain, self.points)
         rng = self._rng(values) if self.noise else None
-        out = []
-        for s3 in self.pressures:
+
+        def curve(s3):
             q_peak = 2.0 * sin_phi / (1.0 - sin_phi) * s3
             q = eps / (1.0 / E + eps * FAILURE_RATIO / q_peak)
-            eps_v = (1.0 - 2.0 * nu) * eps - 0.5 * sin_phi * eps ** 2 / (eps + q_peak / E)
-            if rng is not None:
-                q = q * (1.0 + self.noise * rng.standard_normal(q.size))
-                eps_v = eps_v + self.noise * np.max(np.abs(eps_v)) * rng.standard_normal(eps.size)
-            out.append({"sigma3": float(s3), "eps1": eps.tolist(), "q": q.tolist(), "eps_v": eps_v.tolist()})
-        return out
+            return q, (1.0 - 2.0 * nu) * eps - 0.5 * sin_phi * eps ** 2 / (eps + q_peak / E)
+
+        return noisy_curves(self.pressures, eps, curve, self.noise, rng)
 
     def __call__(self, values: dict) -> dict:
         self.calls += 1

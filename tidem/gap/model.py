@@ -90,14 +90,9 @@ class EffectModel:
             from ..calibrate.cache import point_key
 
             rng = np.random.default_rng(int(point_key(f"noise{self.noise_seed}", p)[:16], 16))
-        out = []
-        for s3 in self.pressures:
-            q, eps_v = self.curve(p, float(s3), eps)
-            if rng is not None:
-                q = q * (1.0 + self.noise * rng.standard_normal(q.size))
-                eps_v = eps_v + self.noise * np.max(np.abs(eps_v)) * rng.standard_normal(eps.size)
-            out.append({"sigma3": float(s3), "eps1": eps.tolist(), "q": q.tolist(), "eps_v": eps_v.tolist()})
-        return out
+        from ..calibrate.synthetic import noisy_curves
+
+        return noisy_curves(self.pressures, eps, lambda s3: self.curve(p, s3, eps), self.noise, rng)
 
     def __call__(self, values: dict) -> dict:
         self.calls += 1
