@@ -73,7 +73,7 @@ def run_chain(out_dir, smoke: bool = False, arch: str | None = None, log=None) -
 
     log = log or (lambda message: None)
     size = "smoke" if smoke else "normal"
-    out = Path(out_dir)
+    out = Path(out_dir).resolve()   # later stages resolve paths against their case files
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     stages = {}

@@ -10,9 +10,11 @@ from tidem.cli import main
 
 
 @pytest.mark.slow   # about five minutes on two cores: a calibration and three DEM cases
-def test_chain_smoke_runs_every_stage_from_the_calibrated_material(tmp_path, capsys):
+def test_chain_smoke_runs_every_stage_from_the_calibrated_material(tmp_path, capsys, monkeypatch):
+    # a relative --out, as README writes it: every stage must find the files of the one before
+    monkeypatch.chdir(tmp_path)
+    assert main(["chain", "--smoke", "--out", "chain"]) == 0
     out = tmp_path / "chain"
-    assert main(["chain", "--smoke", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     s = json.loads((out / "chain.json").read_text())
     st = s["stages"]
