@@ -189,3 +189,14 @@ def test_case_docs_cover_the_format():
     for key in ("`engine.dt_safety`", "`materials[].damping_ratio`", "`walls[type=cylinder].radius`",
                 "`particles.generator[type=random_box].psd[type=fractal].D`", "`run.snapshot_field`", "`smoke`"):
         assert key in docs
+
+
+def test_case_paths_resolve_against_the_case_folder_only_when_the_file_is_there(tmp_path):
+    from tidem.io.case_schema import resolve_case_path
+
+    (tmp_path / "curves.csv").write_text("x\n")
+    assert resolve_case_path("curves.csv", tmp_path) == str(tmp_path / "curves.csv")
+    # not beside the case: a path relative to the working folder (a --set value)
+    assert resolve_case_path("out/chain/curves.csv", tmp_path) == "out/chain/curves.csv"
+    assert resolve_case_path(str(tmp_path / "a.csv"), tmp_path / "x") == str(tmp_path / "a.csv")
+    assert resolve_case_path(None, tmp_path) is None

@@ -25,6 +25,7 @@ import copy
 from pathlib import Path
 
 from ..io import CaseError
+from ..io.case_schema import resolve_case_path
 from ..io.packaged import builtin_names, resolve_builtin
 
 __all__ = ["load_gap_case", "resolve_gap_case", "run_gap", "builtin_gap_cases"]
@@ -69,8 +70,8 @@ def load_gap_case(path_or_dict, overrides=(), smoke: bool = False) -> dict:
     d = data.get("data")
     if not isinstance(d, dict) or ("file" in d) == ("withheld" in d):
         raise CaseError("data", "give exactly one of data.file (measured curves) and data.withheld")
-    if "file" in d and base is not None and not Path(d["file"]).is_absolute():
-        d["file"] = str(base / d["file"])
+    if "file" in d:
+        d["file"] = resolve_case_path(d["file"], base)
     data.setdefault("name", "gap")
     data.setdefault("simulator", "closed_form")
     if data["simulator"] not in ("closed_form", "dem"):

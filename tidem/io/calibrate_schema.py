@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
+from .case_schema import resolve_case_path
 from .schema import (POSITIVE, Any, CaseError, ListOf, Open, Param, Section, apply_overrides, deep_merge,
                      load_yaml, show, validate)
 
@@ -162,7 +163,5 @@ def load_calibrate_case(path_or_dict, overrides=(), smoke: bool = False) -> dict
         case = validate(CALIBRATE_CASE_SCHEMA, data)
     except CaseError as exc:
         raise exc.with_source(source) from None
-    f = Path(case["data"]["file"])
-    if base is not None and not f.is_absolute():
-        case["data"]["file"] = str(base / f)
+    case["data"]["file"] = resolve_case_path(case["data"]["file"], base)
     return case

@@ -429,15 +429,22 @@ def _stability_schema(data):
     return {"slope": SLOPE_CASE_SCHEMA, "dyke": DYKE_CASE_SCHEMA}.get(stability_kind(data))
 
 
+def resolve_case_path(value, base_dir: Path | None):
+    """A file named in a case: relative to the case file's folder when it is there,
+    otherwise as given (relative to the working folder, where a ``--set`` value or a
+    file written by an earlier command lies)."""
+    if value is None or base_dir is None or os.path.isabs(value):
+        return value
+    return str(Path(base_dir) / value) if (Path(base_dir) / value).is_file() else str(value)
+
+
 def _resolve_stability_paths(case: dict, base_dir: Path) -> None:
     """A material file or a signal record named relative to the case file."""
     holders = [(case, "material_file")]
     if "shaking" in case:
         holders.append((case["shaking"]["signal"], "path"))
     for holder, key in holders:
-        value = holder.get(key)
-        if value is not None and not os.path.isabs(value) and (base_dir / value).is_file():
-            holder[key] = str(base_dir / value)
+        holder[key] = resolve_case_path(holder.get(key), base_dir)
 
 
 def material_kwargs(material: dict) -> dict:
