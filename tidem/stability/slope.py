@@ -177,9 +177,10 @@ class Fill:
 
     def porosity(self, profile=None) -> float:
         """Porosity of the fill inside the profile (or its bounding box below the
-        highest particle), from the disks' areas: a fill's porosity away from the
-        walls needs a region, so the inner box 1 largest diameter from every
-        boundary is used."""
+        highest particle), from the disks' areas: a fill's porosity away from its
+        boundaries needs a region, so the points 1 largest diameter inside the
+        side lines, the base and the profile (the air outside a carved face is
+        not the fill's void) are sampled."""
         w = self.world
         ids = self.active_fill()
         x, r = w.positions[ids], w.radii[ids]
@@ -188,7 +189,14 @@ class Fill:
         lo = np.array([dmax, dmax])
         hi = np.array([self.spec.width - dmax, (top if top is not None else
                                                  float(np.max(np.asarray(profile)[:, 1]))) - dmax])
-        return _area_porosity(x, r, lo, hi)
+        inside = None
+        if profile is not None:
+            prof = np.asarray(profile, float)
+
+            def inside(pts):
+                return ((pts[:, 1] < profile_height(prof, pts[:, 0]))
+                        & (_distance_to_segments(pts, prof) > dmax))
+        return _area_porosity(x, r, lo, hi, inside)
 
     def save(self) -> dict:
         """World state plus the walls' positions, velocities and switches."""
@@ -253,6 +261,7 @@ class Fill:
             w.run(steps=steps)
         self.report["carved"] = int(len(gone))
         self.report["particles_after_carving"] = int(len(self.active_fill()))
+        self.report["porosity_carved"] = self.porosity(prof)
         return {"removed": int(len(gone)), "kept": int(len(self.active_fill()))}
 
     @property
@@ -343,14 +352,19 @@ class WallRelease:
         self.done = not self.start_point
 
 
-def _area_porosity(x, r, lo, hi) -> float:
+def _area_porosity(x, r, lo, hi, inside=None) -> float:
     """1 - (disk area inside the box) / box area, the disks cut by the box
-    edges counted by a fine grid of sample points (2D)."""
+    edges counted by a fine grid of sample points (2D); ``inside(points)``:
+    a mask narrowing the region within the box."""
     if np.any(hi <= lo):
         return math.nan
     n = 200
     gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n))
     pts = np.column_stack([gx.ravel(), gy.ravel()])
+    if inside is not None:
+        pts = pts[inside(pts)]
+        if not len(pts):
+            return math.nan
     from scipy.spatial import cKDTree
 
     tree = cKDTree(x)
