@@ -71,3 +71,21 @@ def test_newmark_harmonic_below_yield_does_not_slide():
     s = HarmonicSignal(frequency=1.0, cycles=3, pga_g=0.1)
     assert newmark_estimate(s, a_yield=0.2 * G)["permanent"] == 0.0
     assert newmark_estimate(s, a_yield=0.05 * G)["permanent"] > 0.0
+
+
+@pytest.mark.parametrize("f", [3.0, 0.3])
+def test_chunk_acceleration_of_the_base_motion_peaks_at_the_pga(f):
+    # the monitors' estimator on the exact base motion recorded every 1/100 period:
+    # a second difference of u = (A / w^2)(1 - cos w t) gives A cos(w t) times
+    # sin^2(w h / 2) / (w h / 2)^2, a loss of (w h)^2 / 12 = 3.3e-4 at h = T / 100
+    from tidem.seismic.shaking import chunk_acceleration
+
+    s = HarmonicSignal(frequency=f, cycles=5, pga_g=0.2)
+    t = np.linspace(0.0, s.duration, 501)
+    a = chunk_acceleration(t, s.displacement(t))
+    wh = 2 * math.pi * f * (t[1] - t[0])
+    assert np.max(np.abs(a)) == pytest.approx(0.2 * G * (math.sin(wh / 2) / (wh / 2)) ** 2, rel=1e-6)
+    assert np.max(np.abs(a[1:-1] - s.acceleration(t[1:-1]))) < 4e-4 * 0.2 * G
+    # columns (layers) are differenced alike, one by one
+    both = chunk_acceleration(t, np.column_stack([s.displacement(t), 2 * s.displacement(t)]))
+    assert np.allclose(both[:, 1], 2 * both[:, 0]) and np.allclose(both[:, 0], a)

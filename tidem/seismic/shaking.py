@@ -9,12 +9,18 @@ response.
   drift from integrating a sampled velocity).  Gravity stays on; local damping
   is lowered to ``damping`` for the dynamic phase (0.7 would damp the waves).
 * Monitors: named points (crest, mid-slope, toe, base by default for a
-  slope or a dyke), each the mean of the fill particles within ``radius`` of
-  its point (base: of the base particles); their displacement, velocity and
-  acceleration (central difference of the velocity) histories, relative to
-  the base where it says so.  The maximum-acceleration profile: the fill in
-  horizontal layers, each layer's mean horizontal acceleration, its peak,
-  and the amplification over the base's peak.
+  slope or a dyke), each a group of fill particles, those within ``radius``
+  of its point, at least ``at_least`` of them (base: of the base
+  particles).  A group's motion is that of its centre of mass (mass-weighted
+  means): the contact forces between its own particles cancel in it, so the
+  rattling of single disks does not reach its acceleration, which is the
+  external force on the group over its mass.  Accelerations are the second
+  differences of the recorded positions, the change of the chunk-mean
+  velocity between chunks, the same estimator the base's chunked motion
+  follows (so the base's peak is the PGA).  The maximum-acceleration profile:
+  the fill in horizontal layers (by height at the start), each layer's
+  centre-of-mass horizontal acceleration, its peak, and the amplification
+  over the PGA.
 * :func:`pseudo_static_yield`: the slope's yield acceleration measured by
   tilting gravity by k g horizontally, k stepped up until the criteria declare
   the slope failed (the pseudo-static coefficient at failure), for the
@@ -35,7 +41,8 @@ import numpy as np
 from ..stability import criteria as C
 from ..stability.slope import Fill, judge
 
-__all__ = ["Monitor", "default_monitors", "shake", "ShakeResult", "pseudo_static_yield"]
+__all__ = ["Monitor", "default_monitors", "shake", "ShakeResult", "pseudo_static_yield",
+           "chunk_acceleration"]
 
 
 @dataclass
@@ -45,6 +52,11 @@ class Monitor:
     name: str
     point: np.ndarray
     ids: np.ndarray
+    mass: np.ndarray | None = None     # weights of the mean (the particles' masses)
+
+    def weights(self) -> np.ndarray:
+        m = np.ones(len(self.ids)) if self.mass is None else np.asarray(self.mass, float)
+        return m / m.sum()
 
 
 def _nearest_group(x, ids, point, radius, at_least: int = 3) -> np.ndarray:
@@ -55,15 +67,17 @@ def _nearest_group(x, ids, point, radius, at_least: int = 3) -> np.ndarray:
     return near
 
 
-def default_monitors(fill: Fill, radius: float | None = None, points: dict | None = None) -> list:
+def default_monitors(fill: Fill, radius: float | None = None, points: dict | None = None,
+                     at_least: int = 20) -> list:
     """Crest, mid-slope, toe (of the face descending towards +x) and base, or
     the ``points`` given ({name: [x, y]}; a name starting with "base" groups
-    base particles)."""
+    base particles).  ``radius`` of a group: default three largest diameters;
+    a group holds at least ``at_least`` particles (the nearest)."""
     w = fill.world
     x = w.positions
     ids = fill.active_fill()
     r = w.radii[ids]
-    radius = radius or 3.0 * float(r.max())
+    radius = radius or 6.0 * float(r.max())
     if points is None:
         top = float(np.max(x[ids, 1] + r))
         prof = fill.profile
@@ -84,7 +98,8 @@ def default_monitors(fill: Fill, radius: float | None = None, points: dict | Non
     for name, p in points.items():
         p = np.asarray(p, float)
         pool = fill.base_ids if name.startswith("base") and len(fill.base_ids) else ids
-        out.append(Monitor(name, p, _nearest_group(x, pool, p, radius)))
+        group = _nearest_group(x, pool, p, radius, at_least=min(at_least, len(pool)))
+        out.append(Monitor(name, p, group, w.masses[group]))
     return out
 
 
@@ -114,11 +129,29 @@ class ShakeResult:
                 if len(self.displacement) else 0.0}
 
 
-def _layer_means(v, y, edges):
+def _layer_means(u, m, y, edges):
+    """Mass-weighted mean of ``u`` over each layer (by height ``y``)."""
     k = np.clip(np.searchsorted(edges, y, side="right") - 1, 0, len(edges) - 2)
-    sums = np.bincount(k, weights=v, minlength=len(edges) - 1)
-    counts = np.bincount(k, minlength=len(edges) - 1)
-    return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+    sums = np.bincount(k, weights=m * u, minlength=len(edges) - 1)
+    mass = np.bincount(k, weights=m, minlength=len(edges) - 1)
+    return np.where(mass > 0, sums / np.where(mass > 0, mass, 1.0), np.nan)
+
+
+def chunk_acceleration(t, u) -> np.ndarray:
+    """Acceleration at the record times from positions ``u`` (rows: times):
+    the change of the mean velocity of one interval, (u_k - u_{k-1}) /
+    (t_k - t_{k-1}), to the next, over the distance between the intervals'
+    middles; zero at the two ends."""
+    t = np.asarray(t, float)
+    u = np.asarray(u, float)
+    a = np.zeros_like(u)
+    if len(t) < 3:
+        return a
+    shape = (-1,) + (1,) * (u.ndim - 1)
+    vm = np.diff(u, axis=0) / np.diff(t).reshape(shape)
+    tm = 0.5 * (t[1:] + t[:-1])
+    a[1:-1] = np.diff(vm, axis=0) / np.diff(tm).reshape(shape)
+    return a
 
 
 def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = None,
@@ -150,13 +183,15 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     x0 = w.positions
     x_start = x0[ids].copy()
     y = x0[ids, 1]
+    m_ids = w.masses[ids]
     edges = np.linspace(float(y.min()), float(y.max()) + 1e-9, layers + 1)
+    weights = {m.name: m.weights() for m in monitors}
     base_slots_ids = fill.base_ids
     w.set_flags(base_slots_ids, fixed=False, velocity_controlled=True)
     old_damping = w.local_damping
     w.local_damping = damping
     base_x0 = x0[base_slots_ids].copy()
-    times, vel, pos, layer_v = [], {m.name: [] for m in monitors}, {m.name: [] for m in monitors}, []
+    times, vel, pos, layer_u = [], {m.name: [] for m in monitors}, {m.name: [] for m in monitors}, []
     ub = []
 
     def record(t_rel):
@@ -164,10 +199,11 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
         times.append(t_rel)
         ub.append(float(signal.displacement(t_rel)))
         for m in monitors:
-            vel[m.name].append(float(np.mean(vv[m.ids] @ e)))
-            pos[m.name].append(float(np.mean(xx[m.ids] @ e)))
+            wm = weights[m.name]
+            vel[m.name].append(float(wm @ (vv[m.ids] @ e)))
+            pos[m.name].append(float(wm @ (xx[m.ids] @ e)))
         # layers by the particles' heights at the start (a layer follows its material)
-        layer_v.append(_layer_means(vv[ids] @ e, x_start[:, 1], edges))
+        layer_u.append(_layer_means(xx[ids] @ e, m_ids, x_start[:, 1], edges))
 
     wall0 = _time.perf_counter()
     step0 = w.step_count
@@ -199,13 +235,12 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     hist, peaks = {}, {}
     for m in monitors:
         vv, uu = np.asarray(vel[m.name]), np.asarray(pos[m.name]) - pos[m.name][0]
-        a = np.gradient(vv, t) if len(t) > 2 else np.zeros_like(vv)
+        a = chunk_acceleration(t, uu)
         rel = uu - ub
         hist[m.name] = {"t": t, "u": uu, "v": vv, "a": a, "u_rel": rel}
         peaks[m.name] = {"a_max": float(np.max(np.abs(a))), "u_max": float(np.max(np.abs(uu))),
                          "u_rel_max": float(np.max(np.abs(rel))), "u_permanent": float(rel[-1])}
-    lv = np.asarray(layer_v)
-    la = np.gradient(lv, t, axis=0) if len(t) > 2 else np.zeros_like(lv)
+    la = chunk_acceleration(t, np.asarray(layer_u))
     a_layers = np.nanmax(np.abs(la), axis=0)
     a_base = float(signal.pga)   # the imposed PGA (the base record is a staircase of chunk velocities)
     prof = {"height": 0.5 * (edges[:-1] + edges[1:]), "a_max": a_layers,
