@@ -22,7 +22,8 @@ material:
   density: 2650
   kn: 1.5e7                  # N/m per metre: kn / (sigma d) ~ 1000 at the base
   friction: 0.8
-  rolling_friction: 0.5
+  rolling_friction: 0.9        # seed 003 Table 1 (rockfill); at 0.5 the full-size 50 deg
+                              # faces slide at rest (the dyke does not stand)
   damping_ratio: 0.3
   contact: rolling
 fill:
