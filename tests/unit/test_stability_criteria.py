@@ -65,3 +65,23 @@ def test_thresholds_reject_unknown_and_non_positive():
     with pytest.raises(ValueError, match="force_ratio"):
         C.Thresholds.from_dict({"force_ratio": 0.0})
     assert C.Thresholds.from_dict({"window_steps": 100}).window_steps == 100
+
+
+def test_porosity_of_a_carved_dyke_counts_its_inside_only():
+    # a square lattice of touching disks has porosity 1 - pi / 4 = 0.2146 (closed form);
+    # cut to a 50 deg dyke, the inside keeps it, the bounding box (air outside the faces) does not
+    from types import SimpleNamespace
+
+    from tidem.stability.slope import Fill, dyke_profile
+
+    r = 0.05
+    gx, gy = np.meshgrid(r + 2 * r * np.arange(100), r + 2 * r * np.arange(26))
+    x = np.column_stack([gx.ravel(), gy.ravel()])
+    prof = dyke_profile(10.0, 2.5, 50.0)
+    keep = x[:, 1] + r < np.interp(x[:, 0], prof[:, 0], prof[:, 1])
+    x = x[keep]
+    world = SimpleNamespace(positions=x, radii=np.full(len(x), r), flags=np.zeros(len(x), int))
+    fill = Fill(world=world, spec=SimpleNamespace(width=10.0), fill_ids=np.arange(len(x)),
+                base_ids=np.zeros(0, int), walls={}, material="fill", friction=0.5)
+    assert fill.porosity(prof) == pytest.approx(1 - math.pi / 4, abs=0.01)
+    assert fill.porosity() > 0.3      # the box below the crest holds the air beside the faces
