@@ -89,3 +89,30 @@ def test_chunk_acceleration_of_the_base_motion_peaks_at_the_pga(f):
     # columns (layers) are differenced alike, one by one
     both = chunk_acceleration(t, np.column_stack([s.displacement(t), 2 * s.displacement(t)]))
     assert np.allclose(both[:, 1], 2 * both[:, 0]) and np.allclose(both[:, 0], a)
+
+
+def test_pseudo_static_trials_are_long_enough_to_be_judged_stable(monkeypatch):
+    # the judge's momentum variation needs a history spanning the window, and its history
+    # starts at the first evaluation: a trial of window_steps could never be stable (every
+    # search then stopped at its first trial: k_y = step / 2)
+    from types import SimpleNamespace
+
+    from tidem.seismic import shaking
+    from tidem.stability import criteria as C
+
+    seen = []
+
+    def judge(fill, th, max_steps, check_every, min_steps):
+        seen.append(max_steps)
+        span = max_steps - check_every        # first to last evaluation
+        k = fill.world.gravity[0] / 9.81
+        ok = span >= th.window_steps and k < 0.22
+        return SimpleNamespace(verdict="stable" if ok else "unstable")
+
+    monkeypatch.setattr(shaking, "judge", judge)
+    world = SimpleNamespace(gravity=np.array([0.0, -9.81]), positions=np.zeros((1, 2)))
+    fill = SimpleNamespace(world=world, save=lambda: None, restore=lambda s: None, x_ref=None)
+    th = C.Thresholds(window_steps=10_000)
+    py = shaking.pseudo_static_yield(fill, th, step=0.05, trial_steps=10_000, check_every=1000)
+    assert min(seen) >= th.window_steps + 1000
+    assert py["bracket"] == pytest.approx([0.2, 0.25]) and py["k_y"] == pytest.approx(0.225)

@@ -260,8 +260,11 @@ def pseudo_static_yield(fill: Fill, th: C.Thresholds | None = None, step: float 
     """Yield acceleration k_y g: gravity tilted by k g towards ``downslope``, k
     raised by ``step`` until the slope fails (module docstring).  The fill is
     restored afterwards.  ``k_y``: the bracket's middle; None when it stands at
-    ``max_k``."""
+    ``max_k``.  A trial runs at least the momentum window plus one evaluation
+    (the judge's history starts at its first evaluation: a shorter trial has no
+    momentum variation and could never be stable)."""
     th = th or C.Thresholds()
+    trial_steps = max(trial_steps, th.window_steps + check_every)
     say = log or (lambda _m: None)
     w = fill.world
     saved = fill.save()
