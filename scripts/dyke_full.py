@@ -9,7 +9,9 @@ per frequency) through the same runner as `tidem run dyke_shaking_2d`, and write
 besides the case's outputs (OUT/summary.json, OUT/<f>Hz/monitors.csv,
 OUT/max_acceleration.png, OUT/max_displacement.png, ...), OUT/wall_times.json:
 the wall time of the build, of the static judgement and of each frequency, with
-the number of particles, steps and the machine's core count.  Seed 004's PFC2D
+the number of particles, steps and the machine's core count, and the rate of the
+static phase (steps/s) with the wall time it projected for each frequency (the log
+prints the projection before the shaking starts).  Seed 004's PFC2D
 needed 15 days for one cycle at 0.3 Hz.  ``--set KEY=VALUE`` passes overrides as
 the CLI does (e.g. --set fill.psd.rmin=0.08).
 """
@@ -40,9 +42,12 @@ def main():
     total = time.perf_counter() - t0
     times = {"particles": s["n_particles"], "dt": s["dt"], "arch": s["arch"],
              "cpu_cores": os.cpu_count(), "cycles": a.cycles, "total_s": round(total, 1),
-             "build_s": s["timings"]["build_s"],
+             "build_s": s["timings"]["build_s"], "static_s": s["timings"]["static_s"],
+             "static_verdict": s["verdict"], "yield_s": s["timings"]["yield_s"],
+             "steps_per_s_at_rest": s["timings"]["steps_per_s"],
              "runs": [{"frequency": r["frequency"], "steps": r["steps"],
-                       "simulated_s": r["signal"]["duration"], "wall_s": round(r["wall_seconds"], 1)}
+                       "simulated_s": r["signal"]["duration"], "wall_s": round(r["wall_seconds"], 1),
+                       "projected_wall_s": round(r["steps"] / s["timings"]["steps_per_s"], 1)}
                       for r in s["runs"]]}
     atomic_write_text(a.out / "wall_times.json", json.dumps(times, indent=2) + "\n")
     print(json.dumps(times, indent=2))

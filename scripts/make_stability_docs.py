@@ -3,7 +3,8 @@ cases at their smoke size and copy the pictures into docs/img/stability/.
 
     python scripts/make_stability_docs.py            # both pages
     python scripts/make_stability_docs.py slope      # one
-    python scripts/make_stability_docs.py --from DIR # copy from a finished run (e.g. scripts/dyke_full.py's)
+    python scripts/make_stability_docs.py dyke --from DIR  # a finished full-size run of
+                                                    # scripts/dyke_full.py (kept as dyke_full)
 
 The slope page shows three smoke slopes (20 and 62 deg of the case's material, 66
 deg of a weak one); the seismic page the dyke's three frequencies.  The numbers
@@ -20,6 +21,7 @@ import tempfile
 from pathlib import Path
 
 from tidem.cases import run_case
+from tidem.seismic.cases import frequency_plots
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "img" / "stability"
 
@@ -36,11 +38,13 @@ DYKE_PICTURES = ("max_acceleration.png", "max_displacement.png", "acceleration_p
 
 def _keep(summary: dict) -> dict:
     keys = ("verdict", "checks", "steps", "criteria", "momentum_variation", "displaced_ratio",
-            "n_particles", "wall_seconds", "strength_reduction", "yield_acceleration")
+            "n_particles", "wall_seconds", "strength_reduction", "yield_acceleration", "fill",
+            "monitors", "timings")
     out = {k: summary.get(k) for k in keys}
     if "runs" in summary:
         out["runs"] = [{k: r[k] for k in ("frequency", "peaks", "base_check", "newmark_permanent",
-                                          "steps", "wall_seconds", "amplification_crest")}
+                                          "steps", "wall_seconds", "amplification_crest",
+                                          "profile", "max_permanent_displacement")}
                        for r in summary["runs"]]
     return out
 
@@ -56,18 +60,24 @@ def slope(tmp: Path, results: dict):
 
 
 def dyke(tmp: Path, results: dict, source: Path | None = None):
+    """The smoke run, or (``source``) a finished full-size run of
+    scripts/dyke_full.py, kept as ``dyke_full`` beside the smoke's ``dyke``."""
     out = source or tmp / "dyke"
+    key = "dyke" if source is None else "dyke_full"
     if source is None:
         run_case("dyke_shaking_2d", out, smoke=True)
     s = json.loads((out / "summary.json").read_text())
-    results["dyke"] = _keep(s)
-    for p in DYKE_PICTURES:
+    results[key] = _keep(s)
+    frequency_plots(out, s["runs"], s["case"])   # the figures by this version's plotting
+    for p in DYKE_PICTURES + ("static_displacement.png",):
         if (out / p).is_file():
-            shutil.copy(out / p, DOCS / f"dyke_{p}")
+            shutil.copy(out / p, DOCS / f"{key}_{p}")
     for r in s["runs"]:
         src = out / r["label"] / "displacement.png"
         if src.is_file():
-            shutil.copy(src, DOCS / f"dyke_{r['label']}_displacement.png")
+            shutil.copy(src, DOCS / f"{key}_{r['label']}_displacement.png")
+    if (out / "wall_times.json").is_file():
+        shutil.copy(out / "wall_times.json", DOCS / f"{key}_wall_times.json")
 
 
 def main():

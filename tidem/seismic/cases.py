@@ -33,7 +33,7 @@ from .newmark import newmark_estimate
 from .shaking import default_monitors, pseudo_static_yield, shake
 from .signals import G, signal_from_spec
 
-__all__ = ["run_dyke_case", "LATERAL_BOUNDARIES"]
+__all__ = ["run_dyke_case", "frequency_plots", "LATERAL_BOUNDARIES"]
 
 LATERAL_BOUNDARIES = "free field: the dyke stands free on its base row, which runs beyond both toes"
 
@@ -73,7 +73,12 @@ def _monitor_csv(path: Path, res):
         w.close()
 
 
-def _frequency_plots(out: Path, runs: list, title: str) -> list[str]:
+def frequency_plots(out: Path, runs: list, title: str) -> list[str]:
+    """max_acceleration.png, max_displacement.png (against frequency: seed 004
+    Fig. 11-12) and acceleration_profile.png from the runs of a summary.  The
+    accelerations: each monitor's, and the top layer's of the profile (the
+    centre of mass of the dyke's top eighth: many more particles than a
+    monitor group, the steadiest measure of the crest)."""
     harmonic = [r for r in runs if r["frequency"] is not None]
     if len(harmonic) < 1:
         return []
@@ -86,6 +91,8 @@ def _frequency_plots(out: Path, runs: list, title: str) -> list[str]:
                                 "max displacement relative to the base [m]")):
         ys = {n: np.array([r["peaks"][n][key] for r in harmonic])[order] for n in names
               if not (key == "u_rel_max" and n.startswith("base"))}
+        if key == "a_max" and all("profile" in r for r in harmonic):
+            ys["top layer"] = np.array([r["profile"]["a_max"][-1] for r in harmonic])[order]
         tio.plot_xy(out / fname, f[order], ys, xlabel="frequency [Hz]", ylabel=ylabel, logx=True,
                     title=f"{title} (as seed 004 Fig. {11 if key == 'a_max' else 12})")
         made.append(fname)
@@ -123,7 +130,12 @@ def run_dyke_case(case: dict, out_dir, arch: str | None = None, log=None) -> dic
     try:
         t_built = _time.perf_counter()
         static, x_ref = carve_and_judge(case, fill, profile, out, th, prefix="static_")
-        say(f"{case['name']}: dyke {static.verdict} after {static.steps} steps")
+        t_static = _time.perf_counter()
+        rate = (static.steps + case["fill"]["settle_steps"]) / max(t_static - t_built, 1e-9)
+        say(f"{case['name']}: dyke {static.verdict} after {static.steps} steps "
+            f"({rate:.0f} steps/s: the shaking of each frequency needs about "
+            + ", ".join(f"{_label(f)} {sig.duration / w.dt / rate / 60:.0f} min" for f, sig in signals)
+            + ")")
         pictures = (write_pictures(out, fill, static.evaluation, x_ref, static.history,
                                    case["name"], prefix="static_") if plots else [])
         if sh["a_yield_g"] == "measured":
@@ -134,9 +146,37 @@ def run_dyke_case(case: dict, out_dir, arch: str | None = None, log=None) -> dic
         else:
             py = {"given_g": sh["a_yield_g"]}
             a_yield = sh["a_yield_g"] * G
+        t_yield = _time.perf_counter()
         settled = fill.save()
         monitors = default_monitors(fill)
         runs = []
+
+        def write_summary(runs, complete):
+            """summary.json of the runs so far (written after each: a long run's
+            finished frequencies survive an interruption)."""
+            freq_plots = frequency_plots(out, runs, case["name"]) if plots else []
+            summary = {"case": case["name"], "kind": "dyke", "dyke": d, **static.summary(),
+                       "complete": complete,
+                       "lateral_boundaries": LATERAL_BOUNDARIES, "thresholds": th.as_dict(),
+                       "fill": fill.report, "yield_acceleration": {"a_yield": a_yield, **py},
+                       "material": {"file": record, "used": fill.spec.material,
+                                    "contact": fill.spec.contact},
+                       "monitors": {m.name: {"point": m.point, "particles": len(m.ids)}
+                                    for m in monitors},
+                       "runs": runs, "pictures": pictures + freq_plots,
+                       "n_particles": int(len(fill.active_fill())), "dt": w.dt, "arch": w.arch,
+                       "tidem_version": __version__,
+                       "wall_seconds": round(_time.perf_counter() - t0, 3),
+                       "timings": {"build_s": round(t_built - t0, 3),
+                                   "static_s": round(t_static - t_built, 3),
+                                   "steps_per_s": round(rate, 1),
+                                   "yield_s": round(t_yield - t_static, 3),
+                                   **{f"shake_{r['label']}_s": round(r["wall_seconds"], 3)
+                                      for r in runs}}}
+            summary = tio.jsonable(summary)
+            tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+            return summary
+
         for k, (f, sig) in enumerate(signals):
             if k:
                 fill.restore(settled)
@@ -161,21 +201,8 @@ def run_dyke_case(case: dict, out_dir, arch: str | None = None, log=None) -> dic
                          "dem_crest_permanent": res.peaks.get("crest", {}).get("u_permanent"),
                          "amplification_crest": res.peaks.get("crest", {}).get("a_max", 0.0)
                          / sig.pga})
-        freq_plots = _frequency_plots(out, runs, case["name"]) if plots else []
-        summary = {"case": case["name"], "kind": "dyke", "dyke": d, **static.summary(),
-                   "lateral_boundaries": LATERAL_BOUNDARIES, "thresholds": th.as_dict(),
-                   "fill": fill.report, "yield_acceleration": {"a_yield": a_yield, **py},
-                   "material": {"file": record, "used": fill.spec.material,
-                                "contact": fill.spec.contact},
-                   "monitors": {m.name: {"point": m.point, "particles": len(m.ids)} for m in monitors},
-                   "runs": runs, "pictures": pictures + freq_plots,
-                   "n_particles": int(len(fill.active_fill())), "dt": w.dt, "arch": w.arch,
-                   "tidem_version": __version__,
-                   "wall_seconds": round(_time.perf_counter() - t0, 3),
-                   "timings": {"build_s": round(t_built - t0, 3),
-                               **{f"shake_{r['label']}_s": round(r["wall_seconds"], 3) for r in runs}}}
-        summary = tio.jsonable(summary)
-        tio.atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-        return summary
+            if k + 1 < len(signals):
+                write_summary(runs, complete=False)
+        return write_summary(runs, complete=True)
     finally:
         w.destroy()
