@@ -92,8 +92,13 @@ def test_dyke_smoke_shakes_at_three_frequencies(tmp_path, capsys):
         # back where it started (to the signal's value at the last whole step)
         assert abs(r["base_check"]["base_final"]) < 1e-6 * closed
         assert set(r["peaks"]) == {"crest", "mid_slope", "toe", "base"}
+        # the base's chunk-mean velocities change by A h cos(w t) per chunk: its peak
+        # acceleration is the PGA, within (w h)^2 / 12 = 3e-4 at 1/100 of a period
+        assert r["peaks"]["base"]["a_max"] == pytest.approx(0.2 * 9.81, rel=1e-3)
         assert (out / r["label"] / "monitors.csv").is_file()
         assert r["newmark_permanent"] is not None
     for png in ("max_acceleration.png", "max_displacement.png", "acceleration_profile.png"):
         assert (out / png).is_file()
     assert s["lateral_boundaries"].startswith("free field")
+    # monitors are groups (centre-of-mass motion), not single disks
+    assert all(m["particles"] >= 20 for m in s["monitors"].values())
