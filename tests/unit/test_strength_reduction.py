@@ -1,9 +1,13 @@
 """The strength-reduction search (stepping, then bisection) on a stand-in slope
-whose trials are stable below F = 2.3."""
+whose trials are stable below F = 2.3 (contact mode), or whose slope stands while
+the bulk angle is above beta (bulk mode, a linear table phi(mu))."""
+
+import math
 
 import pytest
 
 from tidem.stability import strength
+from tidem.stability.bulk import PhiTable
 
 
 class _World:
@@ -28,8 +32,8 @@ class _Fill:
 
 
 def test_search_brackets_and_bisects(monkeypatch):
-    def trial(fill, factor, base, th, steps, check_every, min_steps):
-        strength.reduce_strength(fill, factor, base)
+    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None):
+        strength.reduce_strength(fill, factor, base, table)
         return "stable" if factor < 2.3 else "unstable"
 
     monkeypatch.setattr(strength, "_trial", trial)
@@ -48,3 +52,66 @@ def test_stands_at_the_largest_factor(monkeypatch):
     assert out["fos"] is None and out["bracket"] == [3.0, None]
     with pytest.raises(ValueError, match="step"):
         strength.strength_reduction(_Fill(), step=0.0)
+
+
+def _linear_table(t0=0.2, k=0.8):
+    """tan(phi) = t0 + k mu, measured at 0, 0.2, ..., 1."""
+    rows = [{"friction": m, "phi_peak_deg": math.degrees(math.atan(t0 + k * m))}
+            for m in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)]
+    return PhiTable(rows, {})
+
+
+def test_bulk_mode_reduces_tan_phi(monkeypatch):
+    # a slope at beta stands while tan(phi(mu_F)) > tan(beta): the bulk FoS found is
+    # tan(phi(mu)) / tan(beta) (closed form for the linear table)
+    table = _linear_table()
+    tan_beta = math.tan(math.radians(20.0))
+    seen = []
+
+    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None):
+        strength.reduce_strength(fill, factor, base, table)
+        mu = fill.world.materials[0]["friction"]
+        seen.append(mu)
+        return "stable" if table.tan_phi(mu) > tan_beta else "failed"
+
+    monkeypatch.setattr(strength, "_trial", trial)
+    fill = _Fill()
+    out = strength.strength_reduction(fill, step=0.1, max_factor=3.0, refine=3, mode="bulk",
+                                      table=table)
+    expected = (0.2 + 0.8 * 0.6) / tan_beta
+    lo, hi = out["bracket"]
+    assert lo < expected <= hi and hi - lo == pytest.approx(0.1 / 8)
+    assert out["bulk"]["fos"] == pytest.approx(out["fos"])
+    assert out["bulk"]["phi_at_failure_deg"] <= 20.0 + 1e-9
+    # the first trial F = 1.1: mu_F = ((t0 + k mu) / F - t0) / k
+    assert seen[0] == pytest.approx(((0.2 + 0.8 * 0.6) / 1.1 - 0.2) / 0.8)
+    # in contact terms the same failure is a larger factor (interlocking: t0 > 0)
+    assert out["contact"]["fos"] > out["fos"]
+    assert fill.world.materials[0]["friction"] == 0.6
+
+
+def test_bulk_mode_stops_at_the_end_of_the_table(monkeypatch):
+    monkeypatch.setattr(strength, "_trial", lambda *a: "stable")
+    table = _linear_table()
+    out = strength.strength_reduction(_Fill(), step=0.5, max_factor=10.0, mode="bulk", table=table)
+    assert out["max_factor"] == pytest.approx((0.2 + 0.8 * 0.6) / 0.2)
+    assert out["fos"] is None
+    with pytest.raises(ValueError, match="needs a table"):
+        strength.strength_reduction(_Fill(), mode="bulk")
+    with pytest.raises(ValueError, match="mode"):
+        strength.strength_reduction(_Fill(), mode="micro")
+
+
+def test_contact_mode_with_a_table_reports_the_bulk_fos(monkeypatch):
+    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None):
+        assert table is None            # contact mode divides mu
+        strength.reduce_strength(fill, factor, base, table)
+        return "stable" if factor < 2.3 else "failed"
+
+    monkeypatch.setattr(strength, "_trial", trial)
+    table = _linear_table()
+    out = strength.strength_reduction(_Fill(), step=0.5, max_factor=4.0, refine=0,
+                                      mode="contact", table=table)
+    assert out["bracket"] == [2.0, 2.5] and out["contact"]["bracket"] == pytest.approx([2.0, 2.5])
+    bulk = [(0.2 + 0.8 * 0.6) / (0.2 + 0.8 * 0.6 / f) for f in (2.0, 2.5)]
+    assert out["bulk"]["bracket"] == pytest.approx(bulk)

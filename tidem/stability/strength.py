@@ -13,8 +13,12 @@ middle.
 
 For a cohesionless infinite slope FoS = tan(phi) / tan(beta) with phi the bulk
 friction angle; in DEM the bulk angle is not proportional to the contact
-friction (geometric interlocking adds to it), so the micro FoS found here is an
-upper estimate of the bulk one where interlocking is strong.
+friction (geometric interlocking adds to it), so the FoS of dividing mu by F
+(``mode="contact"``) exceeds the bulk one.  ``mode="bulk"`` reduces the bulk
+strength instead: trial F sets the contact friction to the mu_F of a measured
+table phi(mu) (tidem.stability.bulk.PhiTable) with tan(phi(mu_F)) =
+tan(phi(mu)) / F, so the FoS found is the bulk one; with a table, a contact
+search also reports its bulk equivalent tan(phi(mu)) / tan(phi(mu / F_c)).
 """
 
 from __future__ import annotations
@@ -24,20 +28,31 @@ import math
 from . import criteria as C
 from .slope import Fill, judge
 
-__all__ = ["strength_reduction", "reduce_strength", "infinite_slope_fos"]
+__all__ = ["MODES", "strength_reduction", "reduce_strength", "reduced_frictions",
+           "infinite_slope_fos"]
+
+MODES = ("bulk", "contact")
 
 
-def reduce_strength(fill: Fill, factor: float, base: dict):
-    """Set every particle material's friction to its ``base`` value / ``factor``
-    (the walls keep theirs)."""
+def reduced_frictions(factor: float, base: dict, table=None) -> dict:
+    """The contact frictions of trial ``factor``: ``base`` / F (no table), or the
+    bulk reduction of the table (PhiTable.friction_for_factor)."""
+    if table is None or factor == 1.0:
+        return {name: mu / factor for name, mu in base.items()}
+    return {name: table.friction_for_factor(mu, factor) for name, mu in base.items()}
+
+
+def reduce_strength(fill: Fill, factor: float, base: dict, table=None):
+    """Set every particle material's friction to its reduced value (the walls
+    keep theirs)."""
     w = fill.world
-    for name, mu in base.items():
-        w.set_material(name, friction=mu / factor)
+    for name, mu in reduced_frictions(factor, base, table).items():
+        w.set_material(name, friction=mu)
 
 
 def _trial(fill: Fill, factor: float, base: dict, th: C.Thresholds, steps: int,
-           check_every: int, min_steps: int) -> str:
-    reduce_strength(fill, factor, base)
+           check_every: int, min_steps: int, table=None) -> str:
+    reduce_strength(fill, factor, base, table)
     fill.x_ref = fill.world.positions.copy()     # failure: motion during this trial
     res = judge(fill, th, max_steps=steps, check_every=check_every, min_steps=min_steps)
     return res.verdict
@@ -45,13 +60,20 @@ def _trial(fill: Fill, factor: float, base: dict, th: C.Thresholds, steps: int,
 
 def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float = 0.1,
                        max_factor: float = 3.0, refine: int = 2, trial_steps: int = 20_000,
-                       check_every: int = 500, min_steps: int | None = None, log=None) -> dict:
+                       check_every: int = 500, min_steps: int | None = None, log=None,
+                       mode: str = "contact", table=None) -> dict:
     """FoS of a released, stable fill (see the module docstring).  Returns
     ``fos``, ``bracket`` [F stable, F failed] (F failed is None when the slope
     stands at ``max_factor``), ``trials`` (F, verdict) in order, and the
-    frictions used.  The fill is left in its last stable state, frictions
-    restored."""
+    frictions used; ``mode`` "bulk" (needs ``table``, a PhiTable) or "contact";
+    with a table, ``bulk`` (the bulk FoS, its bracket, the table's angles) and
+    ``contact`` (the same for the contact friction).  The fill is left in its
+    last stable state, frictions restored."""
     th = th or C.Thresholds()
+    if mode not in MODES:
+        raise ValueError(f"strength reduction: mode {mode!r} is not one of {', '.join(MODES)}")
+    if mode == "bulk" and table is None:
+        raise ValueError("strength reduction: mode bulk needs a table phi(mu)")
     if not step > 0:
         raise ValueError(f"strength reduction: step must be > 0, got {step}")
     if not max_factor > 1:
@@ -59,13 +81,20 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
     say = log or (lambda _m: None)
     w = fill.world
     base = {m["name"]: m["friction"] for m in w.materials if m["name"] != fill.walls_material}
+    if mode == "bulk":
+        reach = min(table.max_factor(mu) for mu in base.values())     # ValueError off the table
+        if max_factor > reach:
+            say(f"strength reduction: the table phi(mu) reaches F = {reach:.3f} at most "
+                f"(max_factor {max_factor:g})")
+            max_factor = reach
+    bulk_table = table if mode == "bulk" else None
     min_steps = min(th.window_steps, trial_steps) if min_steps is None else min_steps
     trials = []
     state = {"stable": 1.0, "failed": None, "saved": fill.save()}
 
     def attempt(f: float) -> bool:
         """One trial at F = f; keeps the bracket and the last stable state."""
-        word = _trial(fill, f, base, th, trial_steps, check_every, min_steps)
+        word = _trial(fill, f, base, th, trial_steps, check_every, min_steps, bulk_table)
         trials.append((f, word))
         say(f"strength reduction: F = {f:.3f}: {word}")
         if word == "stable":
@@ -85,9 +114,36 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
     fill.restore(stable_state)
     reduce_strength(fill, 1.0, base)
     fos = 0.5 * (stable_f + failed_f) if failed_f is not None else None
-    return {"fos": fos, "bracket": [stable_f, failed_f], "trials": trials,
-            "friction": base, "max_factor": max_factor, "step": step,
-            "friction_at_failure": {k: v / failed_f for k, v in base.items()} if failed_f else None}
+    out = {"fos": fos, "mode": mode, "bracket": [stable_f, failed_f], "trials": trials,
+           "friction": base, "max_factor": max_factor, "step": step,
+           "friction_at_failure": (reduced_frictions(failed_f, base, bulk_table)
+                                   if failed_f else None)}
+    if table is not None:
+        out.update(_both_measures(out, base, table))
+    return out
+
+
+def _both_measures(out: dict, base: dict, table) -> dict:
+    """The bracket in bulk and in contact terms (the search's own and the other):
+    the reduced contact friction mu_F of each end, F_contact = mu / mu_F and
+    F_bulk = tan(phi(mu)) / tan(phi(mu_F)), for the fill's material (the first
+    of ``base``)."""
+    name, mu = next(iter(base.items()))
+    bulk_table = table if out["mode"] == "bulk" else None
+
+    def ends(f):
+        if f is None:
+            return None, None, None
+        mu_f = reduced_frictions(f, {name: mu}, bulk_table)[name]
+        return mu_f, mu / mu_f, table.bulk_factor(mu, mu_f)
+
+    (m0, c0, b0), (m1, c1, b1) = ends(out["bracket"][0]), ends(out["bracket"][1])
+    middle = (lambda a, b: 0.5 * (a + b) if b is not None else None)
+    return {"bulk": {"fos": middle(b0, b1), "bracket": [b0, b1],
+                     "phi_deg": float(table.phi_deg(mu)), "kind": table.kind,
+                     "phi_at_failure_deg": float(table.phi_deg(m1)) if m1 is not None else None},
+            "contact": {"fos": middle(c0, c1), "bracket": [c0, c1],
+                        "friction_bracket": [m0, m1]}}
 
 
 def infinite_slope_fos(phi_deg: float, beta_deg: float) -> float:
