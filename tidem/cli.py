@@ -242,7 +242,11 @@ def _stability_done(s: dict, out) -> str:
             f"({s['n_particles']} particles; " + ", ".join(parts) + ")")
     fos = s.get("strength_reduction") or {}
     if fos.get("fos") is not None:
-        text += f"; FoS {fos['fos']:.3g} in [{fos['bracket'][0]:.3g}, {fos['bracket'][1]:.3g}]"
+        text += (f"; FoS ({fos.get('mode', 'contact')}) {fos['fos']:.3g} in "
+                 f"[{fos['bracket'][0]:.3g}, {fos['bracket'][1]:.3g}]")
+        other = fos.get("contact" if fos.get("mode") == "bulk" else "bulk") or {}
+        if other.get("fos") is not None:
+            text += f" ({'contact' if fos.get('mode') == 'bulk' else 'bulk'} {other['fos']:.3g})"
     for run in s.get("runs", []):
         crest = run["peaks"].get("crest", {})
         text += (f"; {run['frequency']:g} Hz: crest a_max {crest.get('a_max', float('nan')):.3g} "

@@ -32,6 +32,8 @@ def test_kind_and_defaults():
     ({"judge": {"release": "gradual"}}, "judge.release_speed"),
     ({"material_file": "m.yaml"}, "material"),
     ({"fill": {**SLOPE["fill"], "base": "sand"}}, "fill.base"),
+    ({"strength_reduction": {"mode": "micro"}}, "strength_reduction.mode"),
+    ({"strength_reduction": {"phi_kind": "residual"}}, "strength_reduction.phi_kind"),
 ])
 def test_errors_name_the_key(change, where):
     with pytest.raises(CaseError) as exc:
@@ -73,3 +75,24 @@ def test_relative_material_file_and_record(tmp_path):
     assert resolved["material_file"] == str(tmp_path / "m.yaml")
     assert resolved["shaking"]["signal"]["path"] == str(tmp_path / "rec.csv")
     assert resolved["shaking"]["frequencies"] == [3.0, 1.0, 0.3]
+
+
+def test_strength_reduction_defaults_and_table_errors(tmp_path):
+    from tidem.stability.cases import phi_table
+
+    case = load_case(SLOPE)
+    sr = case["strength_reduction"]
+    assert sr["mode"] == "bulk" and sr["phi_table"] == "measure" and sr["phi_kind"] == "peak"
+    case = load_case({**SLOPE, "strength_reduction": {"phi_table": str(tmp_path / "none.json")}})
+    with pytest.raises(CaseError, match="strength_reduction.phi_table") as exc:
+        phi_table(case, None, tmp_path)
+    assert "no such file" in str(exc.value) and "\n" not in str(exc.value)
+    # a table named relative to the case file
+    (tmp_path / "t.json").write_text('{"rows": [{"friction": 0, "phi_peak_deg": 10},'
+                                     ' {"friction": 0.5, "phi_peak_deg": 28}]}')
+    (tmp_path / "s.yaml").write_text("name: s\nmaterial: {density: 2650, kn: 1.0e6}\n"
+                                     "fill: {width: 1.0, height: 0.5, psd: {type: uniform, "
+                                     "rmin: 0.01, rmax: 0.015}}\nslope: {height: 0.4, angle: 30}\n"
+                                     "strength_reduction: {phi_table: t.json}\n")
+    case = load_case(tmp_path / "s.yaml")
+    assert phi_table(case, None, tmp_path).phi_deg(0.5) == pytest.approx(28.0)

@@ -430,8 +430,10 @@ def _stability_schema(data):
 
 
 def _resolve_stability_paths(case: dict, base_dir: Path) -> None:
-    """A material file or a signal record named relative to the case file."""
+    """A material file, a phi(mu) table or a signal record named relative to the case file."""
     holders = [(case, "material_file")]
+    if "strength_reduction" in case:
+        holders.append((case["strength_reduction"], "phi_table"))
     if "shaking" in case:
         holders.append((case["shaking"]["signal"], "path"))
     for holder, key in holders:

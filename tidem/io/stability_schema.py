@@ -125,11 +125,33 @@ SLOPE = Section({
 
 STRENGTH = Section({
     "enabled": Param(bool, False, doc="find the factor of safety by strength reduction"),
+    "mode": Param(str, "bulk", choices=("bulk", "contact"),
+                  doc="bulk: trial F brings tan(phi) of the bulk friction angle to tan(phi) / F "
+                      "through the table phi(mu) (the FoS of tan(phi)/tan(beta)); contact: the "
+                      "contact friction mu / F"),
+    "phi_table": Param(str, "measure",
+                       doc="the table phi(mu): a JSON file of tidem.stability.bulk (e.g. written by "
+                           "scripts/measure_phi_table.py) or the name of one in tidem/data/stability/ "
+                           "(phi_of_mu_disks), or measure: biaxial tests of the fill's "
+                           "material at its porosity and stress before the search; in contact mode "
+                           "a table (not measure) adds the bulk equivalent of the FoS"),
+    "phi_kind": Param(str, "peak", choices=("peak", "critical"),
+                      doc="the bulk angle of the table used: the peak of each biaxial test or its "
+                          "critical state (end of the test)"),
+    "phi_frictions": ListOf(Param(float, bounds=NON_NEGATIVE), min_items=2,
+                            default=[0.8, 0.5, 0.35, 0.25, 0.15, 0.08, 0.0],
+                            doc="phi_table: measure: the contact frictions tested besides the "
+                                "material's own (those below it; the reduction goes down to them)"),
+    "phi_sample": Param(float, 12.0, bounds=POSITIVE,
+                        doc="phi_table: measure: biaxial sample width in mean diameters (height "
+                            "twice)"),
+    "phi_max_strain": Param(float, 0.25, bounds=(Open(0), Open(1)),
+                            doc="phi_table: measure: axial strain of each biaxial test"),
     "step": Param(float, 0.1, bounds=POSITIVE, doc="F grows by this each trial"),
     "max_factor": Param(float, 3.0, bounds=(Open(1), None), doc="largest F tried"),
     "refine": Param(int, 2, bounds=(0, None), doc="bisections of the bracket"),
     "trial_steps": Param(int, 20_000, bounds=(1, None), doc="steps of each trial at most"),
-}, doc="factor of safety: friction divided by F stepwise until failure (tidem.stability.strength)")
+}, doc="factor of safety: strength divided by F stepwise until failure (tidem.stability.strength)")
 
 OUTPUT = Section({
     "plots": Param(bool, True, doc="write the PNGs (the fill, the momentum-ratio history, ...)"),

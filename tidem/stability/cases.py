@@ -8,7 +8,8 @@ every evaluation, :data:`tidem.stability.criteria.HISTORY_COLUMNS`),
 ``fill_unbalanced.png`` (the fill, unbalanced particles in red: seed 004
 Fig. 5), ``momentum_ratio.png`` (its history: Fig. 6), ``displacement.png``
 (the displacement field since the release) and ``summary.json`` (the verdict
-with every criterion, the material and its file, the FoS).
+with every criterion, the material and its file, the FoS: bulk and contact, with
+the table phi(mu) it used, written to ``phi_table.json`` when measured).
 
 :func:`build_case_fill`, :func:`write_pictures` and :func:`material_of` are
 shared with the dyke case (tidem.seismic.cases).
@@ -31,7 +32,7 @@ from . import criteria as C
 from .slope import FillSpec, build_fill, judge, slope_profile
 
 __all__ = ["run_slope_case", "build_case_fill", "material_of", "write_pictures", "write_case",
-           "carve_and_judge", "thresholds", "start_case"]
+           "carve_and_judge", "thresholds", "start_case", "phi_table"]
 
 
 def material_of(case: dict) -> tuple[dict, dict | None]:
@@ -173,6 +174,59 @@ def start_case(case: dict, out_dir, log=None):
     return log or (lambda _m: None), _time.perf_counter(), out, thresholds(case)
 
 
+def table_path(name: str) -> Path:
+    """A table phi(mu): a file, or the name of one shipped in tidem/data/stability/."""
+    path = Path(name)
+    builtin = Path(__file__).resolve().parent.parent / "data" / "stability" / f"{name}.json"
+    return builtin if not path.is_file() and builtin.is_file() else path
+
+
+def phi_table(case: dict, fill, out: Path, log=None):
+    """The table phi(mu) of the strength reduction (None in contact mode without
+    one): read from ``strength_reduction.phi_table`` (a file or a shipped table's
+    name, :func:`table_path`), or measured (``measure``)
+    by biaxial tests of the fill's material, PSD and porosity at the vertical
+    stress of its mid-height, written to ``phi_table.json``."""
+    from .bulk import PhiTable, biaxial_case, fill_stress, measure_phi_table
+
+    sr, f = case["strength_reduction"], case["fill"]
+    if sr["phi_table"] != "measure":
+        try:
+            return PhiTable.read(table_path(sr["phi_table"]), kind=sr["phi_kind"])
+        except ValueError as exc:
+            raise CaseError("strength_reduction.phi_table", str(exc)) from None
+    if sr["mode"] == "contact":
+        return None
+    spec = fill.spec
+    material = dict(spec.material)
+    d_mean = 0.5 * sum(spec.psd.d_range)
+    size = (sr["phi_sample"] * d_mean, 2.0 * sr["phi_sample"] * d_mean)
+    sigma3 = fill_stress(f["height"], material["density"], f["porosity"], f["gravity"])
+    lab = biaxial_case(material, f["psd"], f["porosity"], sigma3, size=size, contact=spec.contact,
+                       seed=case["seed"], max_strain=sr["phi_max_strain"],
+                       local_damping=f["local_damping"], dt_safety=f["dt_safety"],
+                       arch=fill.world.arch)
+    # the material's friction and the listed ones below it: the reduction goes down
+    mu0 = float(material.get("friction", 0.5))
+    frictions = [mu0] + sorted({m for m in sr["phi_frictions"] if m < mu0}, reverse=True)
+    table = measure_phi_table(lab, frictions, arch=fill.world.arch, log=log)
+    table.write(out / "phi_table.json")
+    return table.with_kind(sr["phi_kind"])
+
+
+def _table_record(table, fill, sr: dict) -> dict | None:
+    """Where the table came from, its angles, and the porosity of its samples
+    beside the fill's (the table holds for the fill's state)."""
+    if table is None:
+        return None
+    por = [r.get("porosity") for r in table.rows if r.get("porosity") is not None]
+    return {"source": sr["phi_table"], "kind": table.kind,
+            "friction": table.mu.tolist(), "phi_deg": table.phi.tolist(),
+            "porosity_biaxial": [min(por), max(por)] if por else None,
+            "porosity_fill": fill.report.get("porosity_settled"),
+            "sigma3": table.conditions.get("sigma3")}
+
+
 def run_slope_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict:
     """Run a resolved slope case; returns (and writes) its summary."""
     from .strength import strength_reduction
@@ -206,12 +260,19 @@ def run_slope_case(case: dict, out_dir, arch: str | None = None, log=None) -> di
         fos = None
         sr = case["strength_reduction"]
         if sr["enabled"] and res.verdict == "stable":
-            fos = strength_reduction(fill, th, step=sr["step"], max_factor=sr["max_factor"],
-                                     refine=sr["refine"], trial_steps=sr["trial_steps"],
-                                     check_every=case["judge"]["check_every"], log=say)
-            say(f"{case['name']}: FoS {fos['fos']} (bracket {fos['bracket']})")
+            table = phi_table(case, fill, out, say)
+            try:
+                fos = strength_reduction(fill, th, step=sr["step"], max_factor=sr["max_factor"],
+                                         refine=sr["refine"], trial_steps=sr["trial_steps"],
+                                         check_every=case["judge"]["check_every"], log=say,
+                                         mode=sr["mode"], table=table)
+            except ValueError as exc:      # the fill's friction off the table
+                raise CaseError("strength_reduction.phi_table", str(exc)) from None
+            fos["phi_table"] = _table_record(table, fill, sr)
+            say(f"{case['name']}: FoS {fos['fos']} ({sr['mode']}, bracket {fos['bracket']})")
         elif sr["enabled"]:
-            fos = {"fos": None, "note": f"the slope is {res.verdict} before any reduction"}
+            fos = {"fos": None, "mode": sr["mode"],
+                   "note": f"the slope is {res.verdict} before any reduction"}
         summary = {"case": case["name"], "kind": "slope", "slope": desc, **res.summary(),
                    "thresholds": th.as_dict(), "fill": fill.report,
                    "material": {"file": record, "used": fill.spec.material,

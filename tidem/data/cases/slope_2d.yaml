@@ -10,7 +10,9 @@
 #
 # The material: the keys below, or `material_file: material.yaml` written by
 # `tidem calibrate` (then delete the material: section).  The factor of safety by
-# strength reduction: --set strength_reduction.enabled=true (many more steps).
+# strength reduction: --set strength_reduction.enabled=true (many more steps); by
+# default in bulk terms (tan(phi)/F through phi(mu), measured first by biaxial tests
+# of the fill's material at its porosity: docs/slope.md), mode: contact divides mu.
 # `tidem run slope_2d --smoke --out DIR` runs a 0.8 m x 0.4 m version in a minute.
 name: slope_2d
 dim: 2
