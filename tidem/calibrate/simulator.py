@@ -31,8 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["LabSimulator", "MATERIAL_KEYS", "ALIASES", "apply_parameters", "case_key",
-           "release_prepared"]
+__all__ = ["LabSimulator", "MATERIAL_KEYS", "ALIASES", "apply_parameters", "case_key"]
 
 MATERIAL_KEYS = ("kn", "ks", "friction", "rolling_friction", "rolling_stiffness", "modulus")
 ALIASES = {"mu": "friction", "E": "modulus", "E_star": "modulus"}
@@ -126,14 +125,6 @@ class LabSimulator:
 _PREPARED: dict = {}
 
 
-def release_prepared() -> None:
-    """Destroy the World of this process's prepared sample (a caller done with
-    its sweep, whose process goes on with other Worlds)."""
-    held = _PREPARED.pop("sample", None)
-    if held is not None:
-        held[1].world.destroy()
-
-
 def _preparation_case(case: dict, values: dict) -> dict:
     """The case the sample is made from: the reference case with only the
     parameters that are not material properties applied (those change the packing)."""
@@ -207,14 +198,13 @@ def run_compression_curves(case: dict, reference: dict | None = None, arch: str 
     for run in LC.plan_runs(case):
         sample.restore(saved)
         _set_materials(case, sample)
-        report = LC.consolidate(case, sample, run.stress, densified)
+        LC.consolidate(case, sample, run.stress, densified)
         test = LC.make_test(case, sample, run)
         test.snapshots = False
         test.run(None)
         rows = LC._shear_rows(test)        # the lab runner's own cut of the shearing rows
         curves.append({"sigma3": float(run.pressure),
                        **{key: np.asarray(rows[key], float).tolist() for key in ("eps1", "q", "eps_v")},
-                       "sigma3_measured": np.asarray(rows["sigma3"], float).tolist(),
-                       "porosity": float(report["porosity"])})
+                       "sigma3_measured": np.asarray(rows["sigma3"], float).tolist()})
     return {"curves": curves, "n_particles": int(sample.world.n),
             "seconds": round(time.perf_counter() - t0, 3)}

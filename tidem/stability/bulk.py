@@ -12,10 +12,12 @@ bulk strength reduction therefore goes through a measured table phi(mu):
 * :func:`biaxial_case` makes the lab case (tidem.lab: a biaxial test) of the
   fill's material, size distribution and porosity at a confining stress of the
   fill's order;
-* :func:`measure_phi_table` runs it at each contact friction of a list, on one
-  prepared sample (tidem.calibrate.simulator's runner: one compilation), and
-  reads the peak and the critical-state (end of the test) friction angles of
-  each curve (tidem.calibrate.fits.friction_angles);
+* :func:`measure_phi_table` prepares one sample as the fill is made (densified
+  frictionless, consolidated with the material's friction) and shears it at
+  each contact friction of a list (one World, one compilation; the lab
+  runner's helpers, tidem.lab.cases), reading the peak and the critical-state
+  (end of the test) friction angles of each curve
+  (tidem.calibrate.fits.friction_angles);
 * :class:`PhiTable` interpolates the table (tan(phi) linear in mu between the
   measured points) and converts: :meth:`PhiTable.friction_for_factor` is the
   contact friction mu_F with tan(phi(mu_F)) = tan(phi(mu)) / F,
@@ -91,36 +93,73 @@ def _angles(curve: dict) -> dict:
             "eps1_at_peak": float(np.asarray(curve["eps1"])[int(fit["peak_index"])])}
 
 
+def _inner_porosity(sample) -> float:
+    """The sample's porosity away from its walls, measured as a fill's is
+    (tidem.stability.slope: the box one largest diameter inside the boundary)."""
+    from .slope import _area_porosity
+
+    w = sample.world
+    lo, hi = sample.specimen.bounds()
+    dmax = 2.0 * float(w.radii.max())
+    return _area_porosity(w.positions, w.radii, lo + dmax, hi - dmax)
+
+
 def measure_phi_table(case: dict, frictions=DEFAULT_FRICTIONS, arch: str | None = None,
                       log=None) -> "PhiTable":
-    """phi(mu): the biaxial ``case`` (:func:`biaxial_case`) run at each contact
-    friction of ``frictions`` on the same densified sample."""
-    from ..calibrate.simulator import apply_parameters, release_prepared, run_compression_curves
+    """phi(mu): the biaxial ``case`` (:func:`biaxial_case`) sheared at each
+    contact friction of ``frictions`` from one sample prepared as a fill is:
+    densified frictionless to the case's porosity (radius expansion), then
+    consolidated with the material's own friction (the case's, the fill's before
+    any reduction; a fill settles under gravity with it), so every test starts
+    from the packing the strength reduction starts from and only the friction
+    changes, as in a reduction.  Each test re-consolidates at its friction (its
+    own phase) before shearing."""
+    from ..lab import cases as LC
 
     say = log or (lambda _m: None)
-    rows = []
     t0 = time.perf_counter()
+    sample, porosity = LC.build_sample(case, arch)
+    w = sample.world
+    rows = []
     try:
+        densified = LC.densify(case, sample, porosity)            # frictionless (dense recipe)
+        run = LC.plan_runs(case)[0]
+        with_friction = {**case, "specimen": {**case["specimen"], "recipe": "loose"}}
+        prepared = LC.consolidate(with_friction, sample, run.stress, densified)
+        inner = _inner_porosity(sample)
+        saved = sample.save()
         for mu in frictions:
-            res = run_compression_curves(apply_parameters(case, {"friction": float(mu)}), case,
-                                         arch=arch)
-            curve = res["curves"][0]
-            a = _angles(curve)
+            t1 = time.perf_counter()
+            sample.restore(saved)
+            w.set_material(sample.material, friction=float(mu))
+            sample.friction = float(mu)
+            test = LC.make_test(case, sample, run)
+            test.snapshots = False
+            test.run(None)
+            curve = LC._shear_rows(test)        # the lab runner's own cut of the shearing rows
+            a = _angles({"eps1": curve["eps1"], "q": curve["q"], "sigma3_measured": curve["sigma3"]})
             rows.append({"friction": float(mu), "phi_peak_deg": a["peak"],
                          "phi_critical_deg": a["critical"],
                          "phi_critical_std_deg": a["critical_std"],
-                         "eps1_at_peak": a["eps1_at_peak"], "porosity": curve.get("porosity"),
-                         "n_particles": res["n_particles"], "seconds": res["seconds"]})
+                         "eps1_at_peak": a["eps1_at_peak"],
+                         "porosity": float(curve["porosity"][0]),
+                         "seconds": round(time.perf_counter() - t1, 1)})
             say(f"phi(mu): mu = {mu:g}: phi_peak {a['peak']:.2f} deg, critical "
-                f"{a['critical']:.2f} deg ({res['seconds']:.0f} s)")
+                f"{a['critical']:.2f} deg, porosity {rows[-1]['porosity']:.4f} "
+                f"({rows[-1]['seconds']:.0f} s)")
+        n = int(w.n)
     finally:
-        release_prepared()
+        w.destroy()
     sp, t = case["specimen"], case["test"]
-    material = {k: v for k, v in case["materials"][0].items() if k != "friction" and v is not None}
+    material = {k: v for k, v in case["materials"][0].items() if v is not None}
     conditions = {"material": material, "psd": sp["psd"], "porosity_target": sp["porosity"],
+                  "porosity_prepared": prepared["porosity"], "porosity_inner": inner,
+                  "n_particles": n,
                   "size": sp["size"], "sigma3": t["sigma3"][0], "max_strain": t["max_strain"],
                   "inertial_number": t["inertial_number"], "membrane": t["membrane"],
                   "seed": case["seed"], "local_damping": case["engine"]["local_damping"],
+                  "preparation": "densified frictionless, consolidated with the material's "
+                                 "friction; sheared at each friction",
                   "critical": f"mean over the last {RESIDUAL_FRACTION:.0%} of the axial strain",
                   "seconds": round(time.perf_counter() - t0, 1)}
     return PhiTable(rows, conditions)

@@ -215,16 +215,17 @@ def phi_table(case: dict, fill, out: Path, log=None):
 
 
 def _table_record(table, fill, sr: dict) -> dict | None:
-    """Where the table came from, its angles, and the porosity of its samples
-    beside the fill's (the table holds for the fill's state)."""
+    """Where the table came from, its angles, and the porosity of its sample
+    beside the fill's, both measured one largest diameter inside the boundaries
+    (the table holds for the fill's state)."""
     if table is None:
         return None
-    por = [r.get("porosity") for r in table.rows if r.get("porosity") is not None]
+    c = table.conditions
     return {"source": sr["phi_table"], "kind": table.kind,
             "friction": table.mu.tolist(), "phi_deg": table.phi.tolist(),
-            "porosity_biaxial": [min(por), max(por)] if por else None,
+            "porosity_biaxial": c.get("porosity_inner"),
             "porosity_fill": fill.report.get("porosity_settled"),
-            "sigma3": table.conditions.get("sigma3")}
+            "sigma3": c.get("sigma3")}
 
 
 def run_slope_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict:
