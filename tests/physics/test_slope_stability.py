@@ -1,18 +1,24 @@
-"""A cohesionless slope stands below its friction angle and fails above it;
-strength reduction brackets a real transition.
+"""A cohesionless slope stands below its friction angle and fails above it; the
+bulk strength-reduction FoS is tan(phi) / tan(beta).
 
-The material: disks of radius ratio 1.5, contact friction 0.5, compacted to a
-porosity of about 0.2 — the material of the biaxial_2d case, whose biaxial tests
-measure phi_peak = 29-32 deg and a Mohr-Coulomb envelope of 25.5-28 deg
-(docs/lab/biaxial.md).  An infinite cohesionless slope stands for beta < phi and
-slides for beta > phi (FoS = tan(phi) / tan(beta)): at 15 deg (FoS about 2) the
-slope stands, at 60 deg (FoS about 0.3) it fails.  One fill is built and saved;
-every slope is carved from it (one compilation).
+The material of the first test: disks of radius ratio 1.5, contact friction 0.5,
+compacted to a porosity of about 0.2 — the material of the biaxial_2d case, whose
+biaxial tests measure phi_peak = 29-32 deg and a Mohr-Coulomb envelope of
+25.5-28 deg (docs/lab/biaxial.md).  An infinite cohesionless slope stands for
+beta < phi and slides for beta > phi (FoS = tan(phi) / tan(beta)): at 15 deg (FoS
+about 2) the slope stands, at 60 deg (FoS about 0.3) it fails.  One fill is built
+and saved; every slope is carved from it (one compilation).
 
-The strength-reduction test is slow (a larger fill, several trials).
+The FoS tests reduce the bulk strength (tidem.stability.bulk): trial F sets the
+contact friction to the mu_F with tan(phi(mu_F)) = tan(phi(0.8)) / F, from the
+table phi(mu) that biaxial tests of the same disks at the fill's porosity measured
+(tidem/data/stability/phi_of_mu_disks.json, scripts/measure_phi_table.py).  Slow:
+a larger fill, several trials each.
 
 Run with ``-s`` for the measured values ([verify] lines).
 """
+
+from importlib.resources import files
 
 import numpy as np
 import pytest
@@ -20,6 +26,7 @@ import pytest
 from tidem.generate import psd_from_spec
 from tidem.stability import criteria as C
 from tidem.stability.slope import FillSpec, build_fill, judge, slope_profile
+from tidem.stability.bulk import PhiTable
 from tidem.stability.strength import infinite_slope_fos, strength_reduction
 
 TH = C.Thresholds(window_steps=2000)      # a short momentum window for a small fill
@@ -58,31 +65,75 @@ def test_slope_stands_well_below_phi_and_fails_well_above(fill):
     assert steep.displaced_ratio > TH.failed_mass_ratio
 
 
-@pytest.mark.slow
-def test_strength_reduction_brackets_a_transition(arch):
-    # a 0.35 m, 20 deg slope carved from a 0.8 m x 0.4 m fill of the same material;
-    # coarse steps, no bisection: the bracket's ends are a stable and a not-stable
-    # trial of the same slope.  Measured with step 0.2 and two bisections: FoS in
-    # [2.65, 2.7] (docs/slope.md), the contact-friction FoS; tan(28)/tan(20) = 1.46
-    # is the bulk one (the two differ: docs/slope.md)
-    spec = FillSpec(width=0.8, height=0.4, psd=psd_from_spec({"type": "uniform", "rmin": 0.010,
-                                                              "rmax": 0.015}),
-                    material={"name": "rock", "density": 2650.0, "kn": 1e6, "friction": 0.5,
-                              "damping_ratio": 0.3}, porosity=0.18, settle_steps=3000, arch=arch)
+# ---------------------------------------------------------------- bulk strength reduction
+# The fill of the FoS test: the disks of scripts/measure_phi_table.py's table
+# (tidem/data/stability/phi_of_mu_disks.json), 1.0 m x 0.3 m, contact friction 0.8.
+MU0 = 0.8
+PSD = {"type": "uniform", "rmin": 0.010, "rmax": 0.015}
+MATERIAL = {"name": "rock", "density": 2650.0, "kn": 1e6, "friction": MU0, "damping_ratio": 0.3}
+FOS_TH = C.Thresholds(window_steps=3000)
+
+
+@pytest.fixture(scope="module")
+def fos_fill(arch):
+    spec = FillSpec(width=1.0, height=0.3, psd=psd_from_spec(PSD), material=dict(MATERIAL),
+                    porosity=0.18, settle_steps=3000, relax_steps=100, arch=arch, runout=0.3)
     f = build_fill(spec)
-    try:
-        th = C.Thresholds(window_steps=3000)
-        f.carve(slope_profile(0.35, 20.0, crest_x=0.25), settle_steps=1000)
-        res = judge(f, th, max_steps=12000, check_every=500, release=f.release())
-        assert res.verdict == "stable"
-        fos = strength_reduction(f, th, step=0.5, max_factor=4.0, refine=0, trial_steps=8000)
-        lo, hi = fos["bracket"]
-        print(f"[verify] strength reduction at 20 deg: FoS {fos['fos']} in [{lo}, {hi}], "
-              f"trials {fos['trials']}; tan(28)/tan(20) = {infinite_slope_fos(28, 20):.2f}")
-        assert hi is not None and hi - lo == pytest.approx(0.5)
-        assert 2.0 <= lo and hi <= 3.5
-        assert dict(fos["trials"])[hi] != "stable"
-        # the friction is restored afterwards
-        assert f.world.materials[f.world.material_id("rock")]["friction"] == 0.5
-    finally:
-        f.world.destroy()
+    f.saved = f.save()
+    yield f
+    f.world.destroy()
+
+
+def _table():
+    return PhiTable.read(files("tidem") / "data" / "stability" / "phi_of_mu_disks.json")
+
+
+@pytest.mark.slow   # builds a 500-disk fill (reused by the FoS tests)
+def test_the_table_was_measured_on_this_fill(fos_fill):
+    # the biaxial sample of the table: same disks, material and target porosity, made as
+    # the fill is (densified frictionless, then the material's friction); its porosity
+    # after consolidation, measured as the fill's (the box one largest diameter inside
+    # the walls), is the fill's within 0.01
+    c = _table().conditions
+    assert all(c["psd"][k] == v for k, v in PSD.items())
+    for key in ("density", "kn", "damping_ratio", "friction"):
+        assert c["material"][key] == MATERIAL[key]
+    assert c["porosity_target"] == fos_fill.spec.porosity
+    n_fill = fos_fill.report["porosity_settled"]
+    print(f"[verify] porosity: fill {n_fill:.4f} (settled, inner box), biaxial sample "
+          f"{c['porosity_inner']:.4f} (inner box; {c['porosity_prepared']:.4f} within its "
+          f"walls) consolidated to {c['sigma3'] / 1e3:.2f} kPa")
+    assert abs(n_fill - c["porosity_inner"]) < 0.01
+
+
+@pytest.mark.slow   # strength reduction: up to a dozen trials of 16,000 steps, minutes
+@pytest.mark.parametrize("beta", [15.0, 20.0])
+def test_bulk_strength_reduction_fos_is_tan_phi_over_tan_beta(fos_fill, beta):
+    # Expected: FoS = tan(phi) / tan(beta), the dry cohesionless infinite slope; phi is the
+    # peak bulk friction angle of the fill's material at mu = 0.8, measured by the biaxial
+    # tests of the table (scripts/measure_phi_table.py: same disks, porosity 0.18, at the
+    # fill's mid-height stress).  The slope is 0.25 m high, its toe at the fill's front.
+    table = _table()
+    phi = float(table.phi_deg(MU0))
+    fill = fos_fill
+    fill.restore(fill.saved)
+    fill.carve(slope_profile(0.25, beta, crest_x=1.0 - 0.25 / np.tan(np.radians(beta))),
+               settle_steps=1000)
+    res = judge(fill, FOS_TH, max_steps=30000, check_every=500, release=fill.release())
+    assert res.verdict == "stable"
+    # every trial from the released slope (restart): trials continued from each other let
+    # the face ravel a little at each reduction and flatten, so a slope stood to F = 1.65 at
+    # 20 deg and failed at 1.35 at 15 deg
+    fos = strength_reduction(fill, FOS_TH, step=0.1, max_factor=3.0, refine=1, trial_steps=16000,
+                             mode="bulk", table=table, restart=True)
+    expected = infinite_slope_fos(phi, beta)
+    print(f"[verify] bulk strength reduction at {beta:g} deg: FoS {fos['fos']:.3f} in "
+          f"{[round(v, 3) for v in fos['bracket']]}, tan({phi:.2f})/tan({beta:g}) = "
+          f"{expected:.3f} ({100 * (fos['fos'] / expected - 1):+.1f} %); contact-friction "
+          f"factor at failure {fos['contact']['fos']:.3f}, bulk angle at failure "
+          f"{fos['bulk']['phi_at_failure_deg']:.2f} deg; trials {fos['trials']}")
+    assert fos["bracket"][1] is not None
+    assert fos["fos"] == pytest.approx(expected, rel=0.15)
+    # the contact friction alone would have to be divided by more (interlocking)
+    assert fos["contact"]["fos"] > fos["fos"]
+    assert fill.world.materials[fill.world.material_id("rock")]["friction"] == MU0

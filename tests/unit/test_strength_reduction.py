@@ -115,3 +115,14 @@ def test_contact_mode_with_a_table_reports_the_bulk_fos(monkeypatch):
     assert out["bracket"] == [2.0, 2.5] and out["contact"]["bracket"] == pytest.approx([2.0, 2.5])
     bulk = [(0.2 + 0.8 * 0.6) / (0.2 + 0.8 * 0.6 / f) for f in (2.0, 2.5)]
     assert out["bulk"]["bracket"] == pytest.approx(bulk)
+
+
+def test_restart_starts_every_trial_from_the_released_slope(monkeypatch):
+    monkeypatch.setattr(strength, "_trial", lambda *a: "stable" if a[1] < 2.3 else "unstable")
+    fill = _Fill()
+    out = strength.strength_reduction(fill, step=0.5, max_factor=4.0, refine=1, restart=True)
+    assert [f for f, _ in out["trials"]] == [1.5, 2.0, 2.5, 2.25]
+    released = fill.restored[0]
+    # three stepping trials, then (last stable state, released) before the bisection
+    assert fill.restored[:3] == [released] * 3 and fill.restored[4] is released
+    assert out["bracket"] == [2.25, 2.5]

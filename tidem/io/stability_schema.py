@@ -151,6 +151,10 @@ STRENGTH = Section({
     "max_factor": Param(float, 3.0, bounds=(Open(1), None), doc="largest F tried"),
     "refine": Param(int, 2, bounds=(0, None), doc="bisections of the bracket"),
     "trial_steps": Param(int, 20_000, bounds=(1, None), doc="steps of each trial at most"),
+    "restart": Param(bool, False,
+                     doc="every trial from the released slope (F = 1) instead of the last "
+                         "trial's state (a face that ravels at each reduction is not flattened "
+                         "trial after trial)"),
 }, doc="factor of safety: strength divided by F stepwise until failure (tidem.stability.strength)")
 
 OUTPUT = Section({

@@ -112,8 +112,8 @@ def measure_phi_table(case: dict, frictions=DEFAULT_FRICTIONS, arch: str | None 
     consolidated with the material's own friction (the case's, the fill's before
     any reduction; a fill settles under gravity with it), so every test starts
     from the packing the strength reduction starts from and only the friction
-    changes, as in a reduction.  Each test re-consolidates at its friction (its
-    own phase) before shearing."""
+    changes, as in a reduction; each test shears at once (no re-consolidation at
+    its friction), the walls still servoed to the stress."""
     from ..lab import cases as LC
 
     say = log or (lambda _m: None)
@@ -134,6 +134,10 @@ def measure_phi_table(case: dict, frictions=DEFAULT_FRICTIONS, arch: str | None 
             w.set_material(sample.material, friction=float(mu))
             sample.friction = float(mu)
             test = LC.make_test(case, sample, run)
+            # sheared from the fill's packing at once: a test that re-consolidated at a low
+            # friction would first compact (to 0.157 at mu = 0 from 0.18) and be stronger
+            # than the fill, which cannot compact so (it slides)
+            test.do_consolidate = False
             test.snapshots = False
             test.run(None)
             curve = LC._shear_rows(test)        # the lab runner's own cut of the shearing rows

@@ -266,7 +266,8 @@ def run_slope_case(case: dict, out_dir, arch: str | None = None, log=None) -> di
                 fos = strength_reduction(fill, th, step=sr["step"], max_factor=sr["max_factor"],
                                          refine=sr["refine"], trial_steps=sr["trial_steps"],
                                          check_every=case["judge"]["check_every"], log=say,
-                                         mode=sr["mode"], table=table)
+                                         mode=sr["mode"], table=table,
+                                         restart=sr["restart"])
             except ValueError as exc:      # the fill's friction off the table
                 raise CaseError("strength_reduction.phi_table", str(exc)) from None
             fos["phi_table"] = _table_record(table, fill, sr)

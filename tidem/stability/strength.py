@@ -6,7 +6,7 @@ it by F is the strength reduction of a Coulomb material, tan(phi_F) = tan(phi) /
 (Dawson et al. 1999 for the continuum version).  The trials go stepwise from
 the stable slope: F = 1 + step, 1 + 2 step, ... each continued from the state
 the last one left (the slope creeps a little at every reduction, as in the
-continuum method); the first trial judged failed (or not stable within its
+continuum method), or with ``restart`` each from the released slope; the first trial judged failed (or not stable within its
 steps) brackets the FoS, and ``refine`` bisections, each restarted from the
 last stable state, narrow the bracket.  The FoS reported is the bracket's
 middle.
@@ -61,14 +61,16 @@ def _trial(fill: Fill, factor: float, base: dict, th: C.Thresholds, steps: int,
 def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float = 0.1,
                        max_factor: float = 3.0, refine: int = 2, trial_steps: int = 20_000,
                        check_every: int = 500, min_steps: int | None = None, log=None,
-                       mode: str = "contact", table=None) -> dict:
+                       mode: str = "contact", table=None, restart: bool = False) -> dict:
     """FoS of a released, stable fill (see the module docstring).  Returns
     ``fos``, ``bracket`` [F stable, F failed] (F failed is None when the slope
     stands at ``max_factor``), ``trials`` (F, verdict) in order, and the
     frictions used; ``mode`` "bulk" (needs ``table``, a PhiTable) or "contact";
     with a table, ``bulk`` (the bulk FoS, its bracket, the table's angles) and
-    ``contact`` (the same for the contact friction).  The fill is left in its
-    last stable state, frictions restored."""
+    ``contact`` (the same for the contact friction).  ``restart``: every trial
+    starts from the released slope (F = 1) instead of the last trial's state, so
+    a face that ravels a little at each reduction is not flattened trial after
+    trial.  The fill is left in its last stable state, frictions restored."""
     th = th or C.Thresholds()
     if mode not in MODES:
         raise ValueError(f"strength reduction: mode {mode!r} is not one of {', '.join(MODES)}")
@@ -91,9 +93,12 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
     min_steps = min(th.window_steps, trial_steps) if min_steps is None else min_steps
     trials = []
     state = {"stable": 1.0, "failed": None, "saved": fill.save()}
+    released = state["saved"]
 
     def attempt(f: float) -> bool:
         """One trial at F = f; keeps the bracket and the last stable state."""
+        if restart:
+            fill.restore(released)
         word = _trial(fill, f, base, th, trial_steps, check_every, min_steps, bulk_table)
         trials.append((f, word))
         say(f"strength reduction: F = {f:.3f}: {word}")
@@ -108,7 +113,7 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
         if not attempt(1.0 + k * step):
             break
     for _ in range(refine if state["failed"] is not None else 0):
-        fill.restore(state["saved"])
+        fill.restore(state["saved"])      # (restart: attempt goes back to F = 1 itself)
         attempt(0.5 * (state["stable"] + state["failed"]))
     stable_f, failed_f, stable_state = state["stable"], state["failed"], state["saved"]
     fill.restore(stable_state)
