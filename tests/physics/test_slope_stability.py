@@ -107,7 +107,12 @@ def test_the_table_was_measured_on_this_fill(fos_fill):
 
 
 @pytest.mark.slow   # strength reduction: up to a dozen trials of 16,000 steps, minutes
-@pytest.mark.parametrize("beta", [15.0, 20.0])
+@pytest.mark.parametrize("beta", [15.0, pytest.param(20.0, marks=pytest.mark.xfail(
+    strict=True, reason="measured: this fill's 20 deg slope stands to F = 1.7 (contact friction "
+                        "0.027, table phi 15 deg), bulk FoS 1.725 against tan(24.2)/tan(20) = "
+                        "1.24 (+40 %); the case's fill (seed 4) gives -5 % at 20 deg and -24 % at "
+                        "15 deg: the FoS of these small slopes depends on the packing "
+                        "(docs/slope.md)"))])
 def test_bulk_strength_reduction_fos_is_tan_phi_over_tan_beta(fos_fill, beta):
     # Expected: FoS = tan(phi) / tan(beta), the dry cohesionless infinite slope; phi is the
     # peak bulk friction angle of the fill's material at mu = 0.8, measured by the biaxial
@@ -130,10 +135,37 @@ def test_bulk_strength_reduction_fos_is_tan_phi_over_tan_beta(fos_fill, beta):
     print(f"[verify] bulk strength reduction at {beta:g} deg: FoS {fos['fos']:.3f} in "
           f"{[round(v, 3) for v in fos['bracket']]}, tan({phi:.2f})/tan({beta:g}) = "
           f"{expected:.3f} ({100 * (fos['fos'] / expected - 1):+.1f} %); contact-friction "
-          f"factor at failure {fos['contact']['fos']:.3f}, bulk angle at failure "
+          f"factor at failure {fos['contact']['fos']}, bulk angle at failure "
           f"{fos['bulk']['phi_at_failure_deg']:.2f} deg; trials {fos['trials']}")
     assert fos["bracket"][1] is not None
     assert fos["fos"] == pytest.approx(expected, rel=0.15)
-    # the contact friction alone would have to be divided by more (interlocking)
-    assert fos["contact"]["fos"] > fos["fos"]
+    # the contact friction alone would have to be divided by more (interlocking; None:
+    # failed at the table's end, mu_F = 0)
+    assert fos["contact"]["fos"] is None or fos["contact"]["fos"] > fos["fos"]
     assert fill.world.materials[fill.world.material_id("rock")]["friction"] == MU0
+
+
+@pytest.mark.slow   # two small biaxial tests, a minute
+def test_measure_mode_makes_the_table_of_the_fill(tmp_path, arch):
+    # phi_table: measure in a slope case: biaxial tests of the fill's material at its
+    # porosity; the bulk angle grows with the contact friction (disks at mu = 0 keep one
+    # above zero: interlocking) and the table is written beside the summary
+    from types import SimpleNamespace
+
+    from tidem.cases import load_case
+    from tidem.stability.cases import phi_table
+
+    case = load_case({"name": "s", "material": dict(MATERIAL), "arch": arch,
+                      "fill": {"width": 1.0, "height": 0.3, "psd": PSD},
+                      "slope": {"height": 0.25, "angle": 20},
+                      "strength_reduction": {"enabled": True, "phi_frictions": [0.0],
+                                             "phi_sample": 8.0, "phi_max_strain": 0.06}})
+    spec = SimpleNamespace(material=dict(MATERIAL), psd=psd_from_spec(PSD), contact="linear")
+    fill = SimpleNamespace(spec=spec, world=SimpleNamespace(arch=arch))
+    table = phi_table(case, fill, tmp_path, log=print)
+    assert table.mu.tolist() == [0.0, MU0] and (tmp_path / "phi_table.json").is_file()
+    phi0, phi1 = table.phi
+    print(f"[verify] measure: phi_peak(0) = {phi0:.1f} deg, phi_peak({MU0}) = {phi1:.1f} deg")
+    assert 0.0 < phi0 < phi1 < 45.0
+    assert PhiTable.read(tmp_path / "phi_table.json").conditions["sigma3"] == pytest.approx(
+        0.82 * 2650 * 9.81 * 0.15)

@@ -138,7 +138,7 @@ STRENGTH = Section({
     "phi_kind": Param(str, "peak", choices=("peak", "critical"),
                       doc="the bulk angle of the table used: the peak of each biaxial test or its "
                           "critical state (end of the test)"),
-    "phi_frictions": ListOf(Param(float, bounds=NON_NEGATIVE), min_items=2,
+    "phi_frictions": ListOf(Param(float, bounds=NON_NEGATIVE), min_items=1,
                             default=[0.8, 0.5, 0.35, 0.25, 0.15, 0.08, 0.0],
                             doc="phi_table: measure: the contact frictions tested besides the "
                                 "material's own (those below it; the reduction goes down to them)"),

@@ -6,9 +6,10 @@ it by F is the strength reduction of a Coulomb material, tan(phi_F) = tan(phi) /
 (Dawson et al. 1999 for the continuum version).  The trials go stepwise from
 the stable slope: F = 1 + step, 1 + 2 step, ... each continued from the state
 the last one left (the slope creeps a little at every reduction, as in the
-continuum method), or with ``restart`` each from the released slope; the first trial judged failed (or not stable within its
-steps) brackets the FoS, and ``refine`` bisections, each restarted from the
-last stable state, narrow the bracket.  The FoS reported is the bracket's
+continuum method), or with ``restart`` each from the released slope; the first
+trial judged failed (or not stable within its steps) brackets the FoS, and
+``refine`` bisections, each restarted from the last stable state, narrow the
+bracket.  The FoS reported is the bracket's
 middle.
 
 For a cohesionless infinite slope FoS = tan(phi) / tan(beta) with phi the bulk
@@ -140,10 +141,11 @@ def _both_measures(out: dict, base: dict, table) -> dict:
         if f is None:
             return None, None, None
         mu_f = reduced_frictions(f, {name: mu}, bulk_table)[name]
-        return mu_f, mu / mu_f, table.bulk_factor(mu, mu_f)
+        # at the table's end mu_F is 0: no finite contact factor
+        return mu_f, (mu / mu_f if mu_f > 0 else None), table.bulk_factor(mu, mu_f)
 
     (m0, c0, b0), (m1, c1, b1) = ends(out["bracket"][0]), ends(out["bracket"][1])
-    middle = (lambda a, b: 0.5 * (a + b) if b is not None else None)
+    middle = (lambda a, b: 0.5 * (a + b) if a is not None and b is not None else None)
     return {"bulk": {"fos": middle(b0, b1), "bracket": [b0, b1],
                      "phi_deg": float(table.phi_deg(mu)), "kind": table.kind,
                      "phi_at_failure_deg": float(table.phi_deg(m1)) if m1 is not None else None},
