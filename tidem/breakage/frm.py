@@ -24,7 +24,7 @@ wall histories are zeroed).  Each fragment takes its share of the parent's mass
 at once, ``m_i = M r_i^dim / sum r_j^dim`` (so the mass is the parent's to
 round-off), the rigid-body velocity of the parent at its centre and the parent's
 spin; the set's centre of mass is the parent's centre, so momentum is kept too.
-The fragments then grow to the size of their mass, ``r_i -> s r_i`` with
+The fragments then grow towards the size of their mass, ``r_i -> s r_i`` with
 ``sum (s r_i)^dim = R^dim``, in ``expand_stages`` equal radius steps (seed 003:
 four) ``expand_interval`` steps apart, relax for ``relax_steps`` steps, and
 fragments faster than ``clamp_speed`` have their velocity and spin set to zero
@@ -32,6 +32,25 @@ after each stage and after the relaxation (seed 003: "the angular and
 translational velocity of particles whose velocities are too large will be set to
 zero").  Only then may a fragment break in turn, with its own strength drawn for
 its final size.
+
+How far they grow (``growth``).  The tangent set already fills the parent's
+sphere as far as spheres can without overlapping (53 % of its volume in 3D), so
+grown to their mass they must overlap one another (the two largest by 0.22 R;
+in the crushable triaxial ten and more times the sample's contact forces),
+which bursts the set apart and pushes the assembly and its confining walls
+outwards (measured in triaxial_frm_3d at 300 kPa: sigma3 to 3.6 times its
+target, porosity 0.310 to 0.384, and a cascade of breakages).
+``growth="free"`` (the default) lets each stage grow a fragment only into the
+free space around it (half the gap to its nearest neighbour, particle or wall,
+so two growing neighbours cannot meet), so a breakage never makes a new
+overlap: the fragments keep filling the parent's volume, carry its whole mass
+at once (mass and momentum are kept whatever they reach), and grow as their
+neighbours make room.  A fragment that ends smaller than its mass's sphere
+keeps the breaking force of the rock piece of that mass: its Bagi stress
+(eq. 4) over its smaller volume is (r_mass / r)^(dim - 1) times that of the
+rock piece under the same forces, so its strength is scaled by that factor.
+``growth="full"`` grows every fragment to the size of its mass whatever it
+overlaps (seed 003 read literally).
 
 >>> frm = FragmentReplacement(world, WeibullStrength(m=2.65, sigma0=12e6, d0=0.028),
 ...                           d_min=0.008, check_every=50)
@@ -50,6 +69,8 @@ import taichi as ti
 from ..core.state import CLUMP_MEMBER, FIXED, INACTIVE, VELOCITY
 from ..core.walls import wall_contact
 from . import apollonian
+
+GROWTH_MODES = ("free", "full")
 
 __all__ = ["WeibullStrength", "ParticleStress", "FragmentReplacement", "octahedral_shear_stress",
            "crushing_force"]
@@ -311,7 +332,7 @@ class _Growth:
 
     ids: np.ndarray
     r0: np.ndarray
-    r1: np.ndarray
+    r1: np.ndarray       # the radii of the fragments' masses
     stage: int
     due: int
     speed_limit: float
@@ -332,13 +353,16 @@ class FragmentReplacement:
     strengths and orientations (reproducible runs).  ``reserve``: capacity to
     make room for at :meth:`attach`, as a multiple of the particle count (more
     is added by doubling when needed; each growth compiles the kernels again).
-    ``central``: 2D, add the small central gap disk to the set.
+    ``central``: 2D, add the small central gap disk to the set.  ``growth``:
+    "free" (fragments grow into the free space only) or "full" (to the size of
+    their mass whatever they overlap); see the module's doc.
     """
 
     def __init__(self, world, strength: WeibullStrength | dict | None = None, d_min: float = 0.0,
                  check_every: int = 50, expand_stages: int = 4, expand_interval: int = 20,
                  relax_steps: int = 100, clamp_speed: float | None = None, materials=None,
-                 seed: int = 0, reserve: float = 2.0, central: bool = False):
+                 seed: int = 0, reserve: float = 2.0, central: bool = False,
+                 growth: str = "free"):
         if isinstance(strength, dict):
             strength = WeibullStrength(**strength)
         self.strength_law = strength or WeibullStrength()
@@ -353,6 +377,9 @@ class FragmentReplacement:
             raise ValueError(f"breakage: clamp_speed must be > 0, got {clamp_speed}")
         if not reserve >= 1:
             raise ValueError(f"breakage: reserve must be >= 1, got {reserve}")
+        if growth not in GROWTH_MODES:
+            raise ValueError(f"breakage: growth {growth!r} is not one of {', '.join(GROWTH_MODES)}")
+        self.growth_mode = growth
         self.world = world
         self.d_min = float(d_min)
         self.check_every = int(check_every)
@@ -551,12 +578,42 @@ class FragmentReplacement:
             self._upload_strengths()
             return
         g.stage += 1
-        w.set_radii(g.r0 + (g.r1 - g.r0) * g.stage / self.expand_stages, ids=g.ids, keep_mass=True)
+        target = g.r0 + (g.r1 - g.r0) * g.stage / self.expand_stages
+        if self.growth_mode == "free":
+            now = w.radii[g.ids]
+            target = np.maximum(now, np.minimum(target, now + 0.5 * np.maximum(self._gaps(g.ids), 0.0)))
+        w.set_radii(target, ids=g.ids, keep_mass=True)
         if g.stage == self.expand_stages:
             g.relaxing = True
             g.due = w.step_count + max(1, self.relax_steps)
+            # the breaking force of the rock piece of the fragment's mass (module doc)
+            self.strength[g.ids] *= (g.r1 / target) ** (w.dim - 1)
         else:
             g.due = w.step_count + self.expand_interval
+
+    def _gaps(self, ids) -> np.ndarray:
+        """Surface gap from each particle ``ids`` to its nearest neighbour, particle
+        or wall, now (negative: an overlap).  Brute force over the active particles
+        in blocks (a batch of fragments is small); no periodic images."""
+        from ..core.walls import wall_contact_np
+
+        w = self.world
+        x, r = w.positions, w.radii
+        others = np.flatnonzero(w.active)
+        xi, ri = x[ids], r[ids]
+        gap = np.full(len(ids), np.inf)
+        block = max(1, 2_000_000 // max(1, len(others)))
+        for a in range(0, len(ids), block):
+            d = np.linalg.norm(x[others][None, :, :] - xi[a:a + block, None, :], axis=2)
+            g = d - ri[a:a + block, None] - r[others][None, :]
+            g[others[None, :] == np.asarray(ids[a:a + block])[:, None]] = np.inf   # itself
+            gap[a:a + block] = g.min(axis=1)
+        for k, spec in enumerate(w.wall_specs):
+            now = dict(spec, point=w.W.p[k].to_numpy(), radius=float(w.W.radius[k]))
+            delta, _, _ = wall_contact_np(now, xi, ri)
+            near = delta < ri           # a plane's far side is no contact
+            gap[near] = np.minimum(gap[near], -delta[near])
+        return gap
 
     def _clamp(self, g: _Growth):
         """Stop the fragments of ``g`` that move faster than its speed limit."""
@@ -623,5 +680,11 @@ class FragmentReplacement:
     def summary(self) -> dict:
         from .metrics import breakage_counts
 
+        w = self.world
+        frag = w.active & (self.generation[: w.n] > 0)
+        # how far the fragments grew: their volume over that of their masses' spheres
+        # (1 with growth "full"; with "free" what room their neighbours gave them)
+        filled = (float(np.sum(w.radii[frag] ** w.dim) / np.sum(self.equivalent_radii()[frag] ** w.dim))
+                  if np.any(frag) else math.nan)
         return {"events": len(self.events), "checks": self.checks,
-                "n_particles": self.world.n, **breakage_counts(self.events)}
+                "n_particles": w.n, "fragment_volume_filled": filled, **breakage_counts(self.events)}

@@ -477,8 +477,12 @@ BREAKAGE = Section({
                    doc="smallest breakable diameter (seed 003: 8 mm)"),
     "check_every": Param(int, 50, bounds=(1, None), doc="steps between the particle stress checks"),
     "expand_stages": Param(int, 4, bounds=(1, None),
-                           doc="steps in which the fragments grow to the parent's mass (seed 003: 4)"),
+                           doc="stages in which the fragments grow towards the size of their mass (seed 003: 4)"),
     "expand_interval": Param(int, 20, bounds=(1, None), doc="time steps between growth stages"),
+    "growth": Param(str, "free", choices=("free", "full"),
+                    doc="free: each stage grows a fragment into the free space around it only (no new "
+                        "overlap; the parent's mass is carried whatever size it reaches); full: to the "
+                        "size of its mass whatever it overlaps (tidem.breakage.frm)"),
     "relax_steps": Param(int, 100, bounds=NON_NEGATIVE,
                          doc="time steps of relaxation after the last stage, before the velocity clamp"),
     "clamp_speed": Param(float, None, bounds=POSITIVE, unit="m/s",

@@ -2,8 +2,10 @@
 # spheres, a 5 % membrane) with Weibull fragment replacement (seed 003 §2.2): a
 # sphere whose octahedral shear stress (eq. 3-4, from its contact forces) passes
 # its strength, drawn by eq. 6 with the modulus of seed 003 Table 1 (m = 2.65)
-# and a size effect n_d = 3, is replaced by the 14 Apollonian fragments, grown to
-# its mass in four steps.  The characteristic strength is scaled to the cell's
+# and a size effect n_d = 3, is replaced by the 14 Apollonian fragments, which
+# carry its mass and grow in four steps towards the size of their mass as far as
+# the room around them lets them (breakage.growth: free; `full` grows them to it
+# whatever they overlap, which loosens the sample).  The characteristic strength is scaled to the cell's
 # pressures (0.6 MPa at 3 mm, where seed 003 has 12 MPa at 28 mm for 0.5-2 MPa);
 # spheres under 2.4 mm do not break (seed 003: 8 mm), which bounds how small the
 # fragments get (and the time step with them).  At 100 and 300 kPa; each run's
