@@ -7,7 +7,8 @@ figures and numbers of docs/breakage/frm.md.
 
 Runs the case twice on the same sample (same seed): ``breakage.model: frm`` and
 ``none``; draws q and eps_v against eps1 for every pressure, both ways
-(``frm_q_eps1.png``), B_m against the confining pressure (``frm_breakage.png``)
+(``frm_q_eps1.png``), sigma3 over its target through the shear (``frm_sigma3.png``),
+B_m against the confining pressure (``frm_breakage.png``)
 and the size distributions by mass before and after (``frm_psd.png``); writes the
 peak friction angles, B_m, B_r, B_r* and the breakages to ``frm_results.json``.
 """
@@ -45,9 +46,16 @@ def main(argv=None) -> int:
                      "phi_peak_deg_unbreakable": off.get("phi_peak_deg"),
                      "q_peak": on.get("q_peak"), "q_peak_unbreakable": off.get("q_peak"),
                      "B_m": on.get("B_m"), "B_r": on.get("B_r"), "breakages": on.get("breakages")})
-    for row, run in zip(rows, summaries["frm"]["runs"]):
+    for k, (row, run) in enumerate(zip(rows, summaries["frm"]["runs"])):
         b = run["summary"].get("breakage", {})
-        row.update(B_r_einav=b.get("B_r_einav"), B_g=b.get("B_g"), n_particles=b.get("n_particles"))
+        row.update(B_r_einav=b.get("B_r_einav"), B_g=b.get("B_g"), n_particles=b.get("n_particles"),
+                   fragment_volume_filled=b.get("fragment_volume_filled"))
+        for model, tag in (("frm", ""), ("none", "_unbreakable")):
+            r = summaries[model]["runs"][k]
+            n = _porosities(out / model / r["folder"] / "history.csv")
+            row.update({f"sigma3_deviation_max{tag}": r["summary"].get("sigma3_deviation_max"),
+                        f"sigma3_deviation_mean{tag}": r["summary"].get("sigma3_deviation_mean"),
+                        f"porosity_shear{tag}": n[0], f"porosity_end{tag}": n[1]})
     record = {"smoke": a.smoke, "overrides": a.set, "rows": rows,
               "n_particles": summaries["none"]["n_particles"],
               "seconds": {m: s["wall_seconds"] for m, s in summaries.items()}}
@@ -56,7 +64,8 @@ def main(argv=None) -> int:
     print(json.dumps(record, indent=2))
     if a.docs:
         DOCS.mkdir(parents=True, exist_ok=True)
-        for name in ("frm_q_eps1.png", "frm_breakage.png", "frm_psd.png", "frm_results.json"):
+        for name in ("frm_q_eps1.png", "frm_sigma3.png", "frm_breakage.png", "frm_psd.png",
+                     "frm_results.json"):
             shutil.copyfile(out / name, DOCS / name)
         snaps = sorted((out / "frm" / summaries["frm"]["runs"][-1]["folder"] / "snapshots")
                        .glob("snap_*.png"))
@@ -65,27 +74,44 @@ def main(argv=None) -> int:
     return 0
 
 
+def _porosities(path: Path) -> tuple[float, float]:
+    """Porosity at the start of the shear (after the test's consolidation, where
+    breakages may already have happened) and at the end."""
+    from tidem.io import read_history
+
+    h = read_history(path)
+    n = np.asarray(h["porosity"], float)[np.asarray(h["phase"]) >= 1]
+    return float(n[0]), float(n[-1])
+
+
+def _shear_curves(out: Path, summaries: dict):
+    """(run index, line style, label, sigma3, shear-phase history) of every run,
+    crushable (solid) and unbreakable (dashed)."""
+    from tidem.io import read_history
+
+    for k in range(len(summaries["frm"]["runs"])):
+        for model, style in (("frm", "-"), ("none", "--")):
+            r = summaries[model]["runs"][k]
+            h = read_history(out / model / r["folder"] / "history.csv")
+            shear = np.asarray(h["phase"]) >= 1
+            label = f"{r['pressure'] / 1e3:g} kPa, {'crushable' if model == 'frm' else 'unbreakable'}"
+            yield k, style, label, r["pressure"], {key: np.asarray(h[key], float)[shear]
+                                                   for key in ("eps1", "q", "eps_v", "sigma3")}
+
+
 def _plots(out: Path, summaries: dict, rows: list[dict]):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from tidem.io import read_history
+    import matplotlib.ticker
 
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(6, 7), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for k, run in enumerate(summaries["frm"]["runs"]):
-        for model, style in (("frm", "-"), ("none", "--")):
-            r = summaries[model]["runs"][k]
-            h = read_history(out / model / r["folder"] / "history.csv")
-            shear = np.asarray(h["phase"]) >= 1
-            e1 = np.asarray(h["eps1"], float)[shear]
-            q = np.asarray(h["q"], float)[shear]
-            ev = np.asarray(h["eps_v"], float)[shear]
-            label = f"{r['pressure'] / 1e3:g} kPa, {'crushable' if model == 'frm' else 'unbreakable'}"
-            ax.plot(100 * (e1 - e1[0]), q / 1e3, style, color=colours[k], label=label)
-            bx.plot(100 * (e1 - e1[0]), 100 * (ev - ev[0]), style, color=colours[k])
+    for k, style, label, pressure, h in _shear_curves(out, summaries):
+        e1 = 100 * (h["eps1"] - h["eps1"][0])
+        ax.plot(e1, h["q"] / 1e3, style, color=colours[k], label=label)
+        bx.plot(e1, 100 * (h["eps_v"] - h["eps_v"][0]), style, color=colours[k])
     ax.set_ylabel("q [kPa]")
     ax.legend(fontsize=8)
     bx.set_xlabel("eps1 [%]")
@@ -93,6 +119,13 @@ def _plots(out: Path, summaries: dict, rows: list[dict]):
     fig.tight_layout()
     fig.savefig(out / "frm_q_eps1.png", dpi=120)
     plt.close(fig)
+
+    # the lateral servo through the breakage events: sigma3 over its target
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for k, style, label, pressure, h in _shear_curves(out, summaries):
+        ax.plot(100 * (h["eps1"] - h["eps1"][0]), h["sigma3"] / pressure, style, color=colours[k],
+                label=label)
+    _finish(fig, ax, out / "frm_sigma3.png", "eps1 [%]", "sigma3 / target")
 
     fig, ax = plt.subplots(figsize=(5, 3.6))
     s3 = [r["sigma3"] / 1e3 for r in rows]
@@ -110,6 +143,7 @@ def _plots(out: Path, summaries: dict, rows: list[dict]):
                             "k--", label="before")
             ax.semilogx(np.asarray(psd["sieves"]) * 1e3, 100 * np.asarray(psd["after"]),
                         color=colours[k], label=f"after, {run['pressure'] / 1e3:g} kPa")
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     _finish(fig, ax, out / "frm_psd.png", "sieve size [mm]", "passing by mass [%]")
 
 
