@@ -16,8 +16,8 @@ breakage lowers the friction angle of rockfill):
   ``growth: full`` reading of seed 003, took it from 0.310 to 0.384 at 300 kPa
   and sigma3 to 3.6 times its target).
 
-Measured (python -m pytest -m slow -s tests/physics/test_frm_triaxial.py, 14 min
-on two shared cores): 7 and 31 breakages, B_m 0.079 and 0.308, peak angles 22.4
+Measured (python -m pytest -m slow -s tests/physics/test_frm_triaxial.py, 4 to 15
+min on two shared cores, as loaded): 7 and 31 breakages, B_m 0.079 and 0.308, peak angles 22.4
 and 15.7 deg crushable against 23.6 and 30.2 deg unbreakable, sigma3 within
 0.7 % and 2.6 %.
 """
