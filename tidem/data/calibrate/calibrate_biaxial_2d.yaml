@@ -41,6 +41,11 @@ lab:
     max_strain: 0.02
     membrane: 0.05
     ramp_steps: 100
+    # The lateral lines must outrun the dilation: the servo's default cap is the
+    # speed of inertial number 1e-3, here one axial strain rate in total, so the
+    # sample could not dilate and sigma3 rose 15 % by 2 % strain.  0.3 m/s lets
+    # them move at 5x (100 kPa) and 3.5x (200 kPa) the axial rate.
+    servo_cap: 0.3
   output: {history_every: 50, snapshots: false, plots: false}
 parameters:
   kn: {initial: 3.5e7, lower: 1.0e7, upper: 2.0e8}      # truth 5e7 (-30 %)
