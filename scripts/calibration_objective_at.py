@@ -4,12 +4,21 @@ Prints J (seed 000 eq. 13 on the scaled residuals) and the RMS of q / peak per
 curve for each set, e.g. at the values the built-in case's curves were made with
 and 1 % away from them (docs/calibration.md, "On the DEM"):
 
-    python scripts/calibration_objective_at.py --set data.max_strain=0.01 \\
+    python scripts/calibration_objective_at.py \\
         '{"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}' '{"kn": 5.05e7, "ks_kn": 0.5, "mu": 0.5}'
+
+With ``--axes``, the objective along each parameter axis through the first set
+(relative changes ``--steps``), written to ``DIR/landscape.json`` and drawn in
+``DIR/landscape.png``: is the minimum where the curves were made, and how rough
+is J around it?
+
+    python scripts/calibration_objective_at.py --axes --out docs/calibration \\
+        '{"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}'
 """
 
 import argparse
 import json
+from pathlib import Path
 
 from tidem.calibrate.calibration import prepare_lab_case, resolve_calibrate_case, select_curves
 from tidem.calibrate.data import read_curves
@@ -17,22 +26,66 @@ from tidem.calibrate.objective import LoadSteps
 from tidem.calibrate.simulator import LabSimulator
 from tidem.io.calibrate_schema import load_calibrate_case
 
+STEPS = (-0.10, -0.05, -0.02, -0.01, 0.0, 0.01, 0.02, 0.05, 0.10)
+
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("values", nargs="+", help="parameter sets as JSON objects")
     ap.add_argument("--case", default="calibrate_biaxial_2d")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
+    ap.add_argument("--axes", action="store_true", help="scan each parameter of the first set")
+    ap.add_argument("--steps", default=",".join(f"{s:g}" for s in STEPS),
+                    help="relative changes of the scan, comma-separated")
+    ap.add_argument("--out", default=".", help="folder of landscape.json / .png (--axes)")
     a = ap.parse_args()
     case = load_calibrate_case(resolve_calibrate_case(a.case), a.overrides)
     d = case["data"]
     curves = select_curves(read_curves(d["file"], d["units"]), d["pressures"], d["max_strain"], d["file"])
-    steps = LoadSteps(curves, d["load_steps"], tuple(d["targets"]))
     sim = LabSimulator(prepare_lab_case(case["lab"], curves))
-    for text in a.values:
-        response = steps.response(sim(json.loads(text)))
-        rms = ", ".join(f"{100 * r['rms_q_over_peak']:.2f} %" for r in steps.per_curve(response))
-        print(f"{text}: J = {steps.objective(response):.3g}; RMS of q / peak {rms}", flush=True)
+    # J of q alone and of q with eps_v: which targets see a parameter (ks/kn mostly shows in eps_v)
+    both = LoadSteps(curves, d["load_steps"], ("q", "eps_v"))
+    q_only = LoadSteps(curves, d["load_steps"], ("q",))
+    sets = [json.loads(text) for text in a.values]
+    steps = [float(s) for s in a.steps.split(",")]
+    if a.axes:
+        centre = sets[0]
+        sets = [dict(centre, **{name: centre[name] * (1.0 + s)}) for name in centre for s in steps]
+    rows, seen = [], {}
+    for values in sets:
+        key = json.dumps(values, sort_keys=True)
+        if key not in seen:              # the centre appears once per axis: simulate it once
+            seen[key] = sim(values)
+        result = seen[key]
+        row = {"values": values, "J_q": q_only.objective(q_only.response(result)),
+               "J_q_eps_v": both.objective(both.response(result)),
+               "rms_q_over_peak": [r["rms_q_over_peak"] for r in q_only.per_curve(q_only.response(result))]}
+        rows.append(row)
+        rms = ", ".join(f"{100 * r:.2f} %" for r in row["rms_q_over_peak"])
+        print(f"{json.dumps(values)}: J(q) = {row['J_q']:.3g}, J(q, eps_v) = {row['J_q_eps_v']:.3g}; "
+              f"RMS of q / peak {rms}", flush=True)
+    if a.axes:
+        write_landscape(Path(a.out), json.loads(a.values[0]), steps, rows)
+
+
+def write_landscape(out: Path, centre: dict, steps: list, rows: list) -> None:
+    from tidem.io import jsonable, plot_xy
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = len(steps)
+    axes = {name: rows[i * n:(i + 1) * n] for i, name in enumerate(centre)}
+    doc = {"centre": centre, "steps": steps,
+           "axes": {name: {key: [r[key] for r in part] for key in ("J_q", "J_q_eps_v", "rms_q_over_peak")}
+                    for name, part in axes.items()}}
+    (out / "landscape.json").write_text(json.dumps(jsonable(doc), indent=2) + "\n")
+    x = [100.0 * s for s in steps]
+    series = {}
+    for name, part in axes.items():
+        series[f"{name}: J(q)"] = [r["J_q"] for r in part]
+        series[f"{name}: J(q, eps_v)"] = [r["J_q_eps_v"] for r in part]
+    plot_xy(out / "landscape.png", x, series, xlabel="change of one parameter from the truth [%]",
+            ylabel="objective J (eq. 13, scaled)", title="objective along each axis through the truth")
+    print(f"wrote {out / 'landscape.json'} and {out / 'landscape.png'}")
 
 
 if __name__ == "__main__":

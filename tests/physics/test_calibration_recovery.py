@@ -18,6 +18,27 @@ TRUTH = {"kn": 5e7, "ks": 2.5e7, "friction": 0.5}
 
 
 @pytest.mark.slow
+def test_builtin_curves_come_out_at_the_truth():
+    # The recovery below is only a test of the method if the simulator, as the code
+    # stands, reproduces the shipped curves at the parameters they were made with:
+    # the same packing and the same steps give the same curves (J = 0 to round-off,
+    # 2e-10 when they were made).  A change of the lab code that moves the curves
+    # makes this fail: remake them (SOURCE.md).
+    from tidem.calibrate.calibration import prepare_lab_case, resolve_calibrate_case, select_curves
+    from tidem.calibrate.data import read_curves
+    from tidem.calibrate.objective import LoadSteps
+    from tidem.calibrate.simulator import LabSimulator
+    from tidem.io.calibrate_schema import load_calibrate_case
+
+    case = load_calibrate_case(resolve_calibrate_case("calibrate_biaxial_2d"))
+    d = case["data"]
+    curves = select_curves(read_curves(d["file"], d["units"]), d["pressures"], d["max_strain"], d["file"])
+    steps = LoadSteps(curves, d["load_steps"], tuple(d["targets"]))
+    result = LabSimulator(prepare_lab_case(case["lab"], curves))({"kn": 5e7, "ks_kn": 0.5, "mu": 0.5})
+    assert steps.objective(steps.response(result)) < 1e-6
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["seed000", "improved"])
 def test_dem_recovery_from_30_percent_off(tmp_path, method):
     code = cli.main(["calibrate", "calibrate_biaxial_2d", "--out", str(tmp_path), "--no-progress",
