@@ -20,8 +20,10 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
 from tidem.calibrate.calibration import prepare_lab_case, resolve_calibrate_case, select_curves
-from tidem.calibrate.data import read_curves
+from tidem.calibrate.data import Curve, read_curves
 from tidem.calibrate.objective import LoadSteps
 from tidem.calibrate.simulator import LabSimulator
 from tidem.io.calibrate_schema import load_calibrate_case
@@ -38,20 +40,30 @@ def main():
     ap.add_argument("--steps", default=",".join(f"{s:g}" for s in STEPS),
                     help="relative changes of the scan, comma-separated")
     ap.add_argument("--out", default=".", help="folder of landscape.json / .png (--axes)")
+    ap.add_argument("--against-first", action="store_true",
+                    help="measure against the first set's own curves instead of the data file (the "
+                         "scatter of another sample size or rate, whose curves the data file does not hold)")
     a = ap.parse_args()
     case = load_calibrate_case(resolve_calibrate_case(a.case), a.overrides)
     d = case["data"]
     curves = select_curves(read_curves(d["file"], d["units"]), d["pressures"], d["max_strain"], d["file"])
     sim = LabSimulator(prepare_lab_case(case["lab"], curves))
+    sets = [json.loads(text) for text in a.values]
+    seen = {}
+    if a.against_first:
+        key = json.dumps(sets[0], sort_keys=True)
+        seen[key] = sim(sets[0])
+        curves = select_curves([Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]),
+                                      np.asarray(c["eps_v"])) for c in seen[key]["curves"]],
+                               (), d["max_strain"], "the first set's curves")
     # J of q alone and of q with eps_v: which targets see a parameter (ks/kn mostly shows in eps_v)
     both = LoadSteps(curves, d["load_steps"], ("q", "eps_v"))
     q_only = LoadSteps(curves, d["load_steps"], ("q",))
-    sets = [json.loads(text) for text in a.values]
     steps = [float(s) for s in a.steps.split(",")]
     if a.axes:
         centre = sets[0]
         sets = [dict(centre, **{name: centre[name] * (1.0 + s)}) for name in centre for s in steps]
-    rows, seen = [], {}
+    rows = []
     for values in sets:
         key = json.dumps(values, sort_keys=True)
         if key not in seen:              # the centre appears once per axis: simulate it once

@@ -53,6 +53,12 @@ parameters:
   mu: {initial: 0.35, lower: 0.05, upper: 1.5}          # truth 0.5 (-30 %)
 method:
   type: improved
+  # A 1 % change of kn alone moves q by 2-6 % of its peak (a 200-disk sample's
+  # curve is chaotic in its parameters: docs/calibration.md), so neither the
+  # designs nor the refinement's differences may be narrower than the effect of
+  # a 10 % change: smaller steps would fit that scatter, not the trend.
+  min_delta: 0.1
+  fd_step: 0.1
 executor:
   type: local
   workers: 2
