@@ -41,6 +41,11 @@ lab:
     max_strain: 0.02
     membrane: 0.05
     ramp_steps: 100
+    # The lateral lines must outrun the dilation: the servo's default cap is the
+    # speed of inertial number 1e-3, here one axial strain rate in total, so the
+    # sample could not dilate and sigma3 rose 15 % by 2 % strain.  0.3 m/s lets
+    # them move at 5x (100 kPa) and 3.5x (200 kPa) the axial rate.
+    servo_cap: 0.3
   output: {history_every: 50, snapshots: false, plots: false}
 parameters:
   kn: {initial: 3.5e7, lower: 1.0e7, upper: 2.0e8}      # truth 5e7 (-30 %)
@@ -48,6 +53,12 @@ parameters:
   mu: {initial: 0.35, lower: 0.05, upper: 1.5}          # truth 0.5 (-30 %)
 method:
   type: improved
+  # A 1 % change of kn alone moves q by 2-6 % of its peak (a 200-disk sample's
+  # curve is chaotic in its parameters: docs/calibration.md), so neither the
+  # designs nor the refinement's differences may be narrower than the effect of
+  # a 10 % change: smaller steps would fit that scatter, not the trend.
+  min_delta: 0.1
+  fd_step: 0.1
 executor:
   type: local
   workers: 2
