@@ -191,6 +191,53 @@ def test_contact_across_boundary_keeps_force_and_history(chains):
     assert len(chains["crossing_pairs"]) >= 2
 
 
+# ------------------------------------------------------------------ check 10b
+DRIFT_RATE = 0.25         # 1/s: the cell stretches 5 % along the chain during the run
+DRIFT_STEPS = 4000
+
+
+def test_particle_crossing_a_deforming_face_stays_on_the_affine_field():
+    """A chain of separated particles on the affine field of a cell stretching at
+    the rate r along it, drifting at U relative to that field: with no contact
+    every particle keeps its velocity, so each spacing, interior or across the
+    face, is a0 (1 + r t) (the cell grows as H0 (1 + r t), cell.py), to
+    round-off.  A particle wrapped from the top face to the bottom one is the
+    image x - H of itself and must move at v - dH/dt: with v kept it would close
+    on its new neighbour at r H (0.04 m/s here) and hit it."""
+    import tidem
+
+    r, n = 0.01, 8
+    a0 = 2.0 * r * 1.01
+    size = np.array([n * a0, 0.1])
+    dt = 0.05 * TAU
+    w = tidem.World(dim=2, domain=(np.zeros(2), size), gravity=np.zeros(2),
+                    periodic=(True, False), dt=dt, capacity=32)
+    _material(w, 2, r, friction=0.0)
+    drift = 1.5 * size[0] / (DRIFT_STEPS * dt)   # the chain moves 1.5 cells: each particle wraps
+    x = np.stack([(np.arange(n) + 0.5) * a0, np.full(n, 0.05)], axis=1)
+    w.add_particles(x, r, velocities=np.tile([drift, 0.0], (n, 1)))
+    w.set_cell_strain_rate([DRIFT_RATE, 0.0])
+    t0 = w.time
+    worst, wraps, contacts = 0.0, 0, 0
+    xprev = w.positions[:, 0]
+    for _ in range(DRIFT_STEPS // 50):
+        w.run(steps=50)
+        xs = w.positions[:, 0]
+        wraps += int(np.sum(xs - xprev < -0.5 * size[0]))
+        xprev = xs
+        h = w.cell_size()[0]
+        xs = np.sort(xs)
+        gaps = np.append(np.diff(xs), xs[0] + h - xs[-1])     # the last: the pair across the face
+        worst = max(worst, np.abs(gaps / (a0 * (1.0 + DRIFT_RATE * (w.time - t0))) - 1.0).max())
+        contacts += len(w.contact_forces(walls=False)["i"])
+    w.destroy()
+    report("periodic drift across a deforming face", wraps=wraps, spacing_err=worst,
+           contacts=contacts)
+    assert wraps >= n                  # every particle was wrapped at least once
+    assert contacts == 0
+    assert worst < 1e-9
+
+
 # ------------------------------------------------------------------ check 11
 GAS_STEPS = 40_000
 GAS_SAMPLE = 1000

@@ -156,21 +156,16 @@ class Cell:
         return self.laff[None] @ (x - ti.Vector(self.lo, dt=self.dtype))
 
     @ti.func
-    def wrapped(self, x):
-        """``x`` moved by whole cell vectors into the cell on the periodic axes
-        (untouched when already inside, so a rebuild does not perturb it)."""
+    def outside(self, x):
+        """The whole cell vectors ``k`` (periodic axes) by which ``x`` lies outside
+        the cell: ``x - H k`` is inside (k = 0 when already inside, so a rebuild
+        does not perturb it)."""
         s = self.hinv[None] @ (x - ti.Vector(self.lo, dt=self.dtype))
         k = ti.Vector.zero(self.dtype, self.dim)
-        moved = False
         for d in ti.static(range(self.dim)):
             if ti.static(self.periodic[d]):
                 k[d] = ti.floor(s[d])
-                if k[d] != 0.0:
-                    moved = True
-        out = x
-        if moved:
-            out = x - self.h[None] @ k
-        return out
+        return k
 
     @ti.func
     def advance(self, dt):

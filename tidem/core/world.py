@@ -105,6 +105,10 @@ class Engine:
         self.dt, self.local_damping, self.viscous = (ti.field(dtype) for _ in range(3))
         self.gravity = ti.Vector.field(dim, dtype)
         self.lo, self.hi = ti.Vector.field(dim, dtype), ti.Vector.field(dim, dtype)
+        # the affine field damping leaves alone in a non-periodic world (World.set_damping_reference)
+        self.damp_grad = ti.Matrix.field(dim, dim, dtype)
+        self.damp_origin = ti.Vector.field(dim, dtype)
+        fb.place(self.damp_grad, self.damp_origin)
         self.maxdisp2, self.vmax2 = ti.field(dtype), ti.field(dtype)
         self.parity, self.bad, self.runaway, self.n_out, self.wall_overflow = (
             ti.field(ti.i32) for _ in range(5))
@@ -286,6 +290,7 @@ class World(ClumpMethods):
         self.skin_user = skin
         self.local_damping = float(local_damping)
         self.viscous_damping = float(viscous_damping)
+        self._damping_reference = (np.zeros((dim, dim)), np.zeros(dim))   # L, origin
         self.neighbor_slots = neighbor_slots
         # largest radius the cell grid must allow for (radius expansion grows them):
         # cells sized for it up front avoid a new grid, hence new kernels, later
@@ -805,10 +810,13 @@ class World(ClumpMethods):
         v_new = v
         if flags & VELOCITY == 0:
             # damping acts on the velocity relative to the deforming cell's affine
-            # field (as YADE's NewtonIntegrator), not on the imposed deformation
+            # field (as YADE's NewtonIntegrator), not on the imposed deformation;
+            # without periodic axes relative to the field set_damping_reference gives
             vf = v
             if ti.static(self.any_periodic):
                 vf = v - self.C.affine_velocity(x)
+            else:
+                vf = v - self.E.damp_grad[None] @ (x - self.E.damp_origin[None])
             F += m * self.E.gravity[None] + f_ext
             if ti.static(self.viscous_damping > 0.0):
                 F -= self.E.viscous[None] * m * vf
@@ -816,9 +824,7 @@ class World(ClumpMethods):
             Fd = -self.E.local_damping[None] * ti.abs(F) * ti.math.sign(vf)
             v_new = v + (F + Fd) * (dt / m)
             if ti.static(self.track_energy):
-                vm = 0.5 * (v + v_new)
-                if ti.static(self.any_periodic):
-                    vm -= v - vf
+                vm = 0.5 * (v + v_new) - (v - vf)
                 ti.atomic_add(self.E.acc[E_LOCAL], -Fd.dot(vm) * dt)
                 if ti.static(self.viscous_damping > 0.0):
                     ti.atomic_add(self.E.acc[E_VISCOUS],
@@ -1070,10 +1076,16 @@ class World(ClumpMethods):
     @ti.func
     def _wrap_body(self, p: ti.template()):
         """Particles that left the periodic cell re-enter it on the other side (at a
-        rebuild: until then the image stored with each pair keeps forces right)."""
+        rebuild: until then the image stored with each pair keeps forces right).
+        A free particle moved by ``-H k`` takes the velocity of that image,
+        ``v - dH/dt k`` (the images of a deforming cell move at ``v + dH/dt k``):
+        kept at ``v``, it would hit its new neighbours at the cell's face speed."""
         for i in range(p.count[None]):
             if p.flags[i] & INACTIVE == 0:
-                p.x[i] = self.C.wrapped(p.x[i])
+                k = self.C.outside(p.x[i])
+                p.x[i] = p.x[i] - self.C.h[None] @ k
+                if p.flags[i] & (FIXED | VELOCITY) == 0:
+                    p.v[i] = p.v[i] - self.C.hdot[None] @ k
 
     @ti.func
     def _retarget_body(self, p: ti.template(), lg):
@@ -1239,6 +1251,7 @@ class World(ClumpMethods):
         E.hi[None] = self.hi
         E.local_damping[None] = self.local_damping
         E.viscous[None] = self.viscous_damping
+        E.damp_grad[None], E.damp_origin[None] = self._damping_reference
         if self._dirty_dt:
             self._resolve_dt()
         if self._dirty_list:
@@ -1784,6 +1797,30 @@ class World(ClumpMethods):
         ``set_cell_velocity_gradient(diag(rates))``."""
         r = np.broadcast_to(np.asarray(rates, float), (self.dim,))
         self.set_cell_velocity_gradient(np.diag(r))
+
+    def set_damping_reference(self, gradient=None, origin=None):
+        """Damping (local and viscous) of a non-periodic world acts on the velocity
+        relative to the affine field ``L (x - origin)`` (``gradient`` L, dim x dim,
+        L[a, b] = dv_a / dx_b; None: no field, the default).  A periodic world
+        always uses its cell's own field.
+
+        Why: local damping opposes each velocity component with a force
+        ``alpha |F|``; a sample deformed by moving walls has particles moving with
+        the deformation, so on the absolute velocity the damping is a drag against
+        the imposed motion, a body force that grows with the distance from the
+        sample's centre and makes the wall stresses differ from the stress the
+        contacts carry (as in a periodic cell, the deformation itself is not the
+        motion to be damped)."""
+        if self.any_periodic:
+            raise ValueError("set_damping_reference: a periodic world damps relative to its cell")
+        lg = np.zeros((self.dim, self.dim)) if gradient is None else np.asarray(gradient, float)
+        x0 = np.zeros(self.dim) if origin is None else np.asarray(origin, float)
+        if lg.shape != (self.dim, self.dim) or x0.shape != (self.dim,) or \
+                not (np.all(np.isfinite(lg)) and np.all(np.isfinite(x0))):
+            raise ValueError(f"set_damping_reference: need a finite {self.dim}x{self.dim} "
+                             f"gradient and a point, got shapes {lg.shape}, {x0.shape}")
+        self._damping_reference = (lg, x0)
+        self.E.damp_grad[None], self.E.damp_origin[None] = lg, x0
 
     def stress(self, walls: bool = True) -> np.ndarray:
         """Love-Weber mean stress in the cell, compression positive:
