@@ -441,13 +441,17 @@ def densify(sample: Sample, porosity: float | None = None, void_ratio: float | N
 
 # ---------------------------------------------------------------------- consolidating
 def consolidate(sample: Sample, stress: float, tol: float = 0.005, hold_checks: int = 5,
-                check_every: int = 50, max_steps: int = 200_000, out_dir=None) -> dict:
+                check_every: int = 50, max_steps: int = 200_000, out_dir=None,
+                unbalanced: float | None = None) -> dict:
     """Isotropic consolidation by servo to ``stress`` [Pa]: every wall holds it
-    within ``tol`` for ``hold_checks`` checks in a row; the walls stay under
+    within ``tol`` for ``hold_checks`` checks in a row (and, with ``unbalanced``,
+    the packing's unbalanced force ratio is below that:
+    :func:`tidem.lab.protocol.consolidation_phase`); the walls stay under
     servo control afterwards.  Returns the report (also in ``sample.report``)."""
     from ..lab.protocol import LabTest, consolidation_phase
 
-    phase = consolidation_phase(stress, tol=tol, hold_checks=hold_checks, max_steps=max_steps)
+    phase = consolidation_phase(stress, tol=tol, hold_checks=hold_checks, max_steps=max_steps,
+                                unbalanced=unbalanced)
     start = sample.world.step_count
     LabTest(sample, phases=[phase], check_every=check_every, history_every=10 * check_every,
             snapshots=out_dir is not None).run(out_dir)
@@ -470,16 +474,18 @@ def _report(sample: Sample, stress: float, steps: int) -> dict:
 def prepare(sample: Sample, stress: float, porosity: float | None = None,
             void_ratio: float | None = None, method: str = "expansion",
             recipe: str | Recipe = "dense", tol: float = 0.005,
-            relax_steps: int = RELAX_STEPS, max_steps: int = 200_000) -> dict:
+            relax_steps: int = RELAX_STEPS, max_steps: int = 200_000,
+            unbalanced: float | None = None) -> dict:
     """Densify (``method``, to ``porosity`` / ``void_ratio`` or the sample's
     pending growth) with the recipe's friction, consolidate to ``stress``,
-    restore the material's friction and consolidate again.  Returns the report:
-    porosity, void ratio, CN, CN_eff, effective porosity, wall stresses."""
+    restore the material's friction and consolidate again (each, with
+    ``unbalanced``, until in equilibrium too: :func:`consolidate`).  Returns the
+    report: porosity, void ratio, CN, CN_eff, effective porosity, wall stresses."""
     rec = RECIPES[recipe] if isinstance(recipe, str) else recipe
     with recipe_friction(sample.world, sample.material, rec, restore=sample.friction):
         reached = densify(sample, porosity, void_ratio, method, relax_steps)
-        consolidate(sample, stress, tol=tol, max_steps=max_steps)
-    report = consolidate(sample, stress, tol=tol, max_steps=max_steps)
+        consolidate(sample, stress, tol=tol, max_steps=max_steps, unbalanced=unbalanced)
+    report = consolidate(sample, stress, tol=tol, max_steps=max_steps, unbalanced=unbalanced)
     report.update(recipe=rec.name, method=method, densified_porosity=reached)
     sample.report.update(report)
     return report

@@ -36,6 +36,12 @@ import numpy as np
 from . import measures as M
 from .protocol import LabTest, Phase, consolidation_phase
 
+# the lateral servo may strain the sample up to this many times the axial strain
+# rate: a dense sample dilates, its lateral rate exceeds the axial one (2D at a
+# dilatancy angle psi: (1 + sin psi) / (1 - sin psi), 1.8 at 17 deg), and more at
+# the onset of a shear band; a capped servo cannot follow and sigma3 rises
+LATERAL_RATE_CAP = 4.0
+
 
 class AxialCompression(LabTest):
     """Drained compression of a sample (:mod:`tidem.generate.prep`) at constant
@@ -54,7 +60,8 @@ class AxialCompression(LabTest):
                  consolidation_steps: int = 200_000, history_every: int = 200,
                  check_every: int = 50, snapshot_every: int | None = None,
                  snapshot_field: str = "speed", servo_cap: float | None = None,
-                 ramp_steps: int = 0, quasi_static_I: float = 1e-3):
+                 ramp_steps: int = 0, quasi_static_I: float = 1e-3,
+                 lateral_rate_cap: float = LATERAL_RATE_CAP, damping_reference: bool = True):
         super().__init__(sample, history_every=history_every, snapshot_every=snapshot_every,
                          check_every=check_every, snapshot_field=snapshot_field)
         who = self.name
@@ -70,6 +77,8 @@ class AxialCompression(LabTest):
             raise ValueError(f"{who}: post_peak_strain must be > 0, got {post_peak_strain}")
         if ramp_steps < 0:
             raise ValueError(f"{who}: ramp_steps must be >= 0, got {ramp_steps}")
+        if not lateral_rate_cap > 0:
+            raise ValueError(f"{who}: lateral_rate_cap must be > 0, got {lateral_rate_cap}")
         self.sigma3 = float(sigma3)
         self.strain_rate = float(strain_rate)
         self.max_strain = float(max_strain)
@@ -79,6 +88,8 @@ class AxialCompression(LabTest):
         self.tol = tol
         self.consolidation_steps = consolidation_steps
         self.servo_cap = servo_cap
+        self.lateral_rate_cap = float(lateral_rate_cap)
+        self.damping_reference = bool(damping_reference)
         self.ramp_steps = int(ramp_steps)
         self.quasi_static_I = quasi_static_I
         sp = sample.specimen
@@ -94,7 +105,7 @@ class AxialCompression(LabTest):
             out.append(consolidation_phase(self.sigma3, tol=self.tol,
                                            max_steps=self.consolidation_steps))
         out.append(Phase("shear", enter=self._start_shear, each=self._ramp, done=self._shear_done,
-                         info={"sigma3": self.sigma3, "strain_rate": self.strain_rate}))
+                         leave=self._end_shear, info={"sigma3": self.sigma3, "strain_rate": self.strain_rate}))
         return out
 
     def _platen_speed(self) -> float:
@@ -109,18 +120,46 @@ class AxialCompression(LabTest):
         sp, servo = self.specimen, self.servo
         self.lengths0 = sp.lengths()
         self._last = None
-        servo.control(self.laterals, self.sigma3, cap=self.servo_cap)
+        lengths = sp.lengths()
+        for k in self.laterals:
+            cap = self.servo_cap
+            if cap is None:   # the quasi-static speed, or faster for a quick test
+                cap = max(servo.speed_for_strain_rate(
+                              k, self.lateral_rate_cap * self.strain_rate, lengths),
+                          servo.quasi_static_speed(k, lengths))
+            servo.control(k, self.sigma3, cap=cap)
         speed = self._platen_speed()
         for k in self.platens:
             servo.release(k, velocity=speed * sp.direction(k))   # inwards: compression
-        self.state.update(peak=-math.inf, eps1_peak=0.0, shear_phase=self.phase_index,
+        self.state.update(peak=-math.inf, eps1_peak=0.0, bounds=None, shear_phase=self.phase_index,
                           checks=[])   # checks: (step, eps1, stress ratio, sigma3)
 
     def _ramp(self, test):
+        if self.damping_reference:
+            self._follow_deformation()
         if self.steps_in_phase <= self.ramp_steps + self.check_every:
             speed = self._platen_speed()
             for k in self.platens:
                 self.world.set_wall_velocity(k, speed * self.specimen.direction(k))
+
+    def _follow_deformation(self):
+        """Local damping on the velocity relative to the walls' affine field
+        (``World.set_damping_reference``): the strain rate of each axis since the
+        last check, about the specimen's centre.  On the absolute velocity the
+        damping drags the particles against the deformation; measured on a
+        400-disk biaxial sample at I = 1e-3 (alpha = 0.7) that body force made the
+        platens' stress 4.6 % above the contacts' Love-Weber stress and the side
+        lines' 5 % below it, a bias that grows with the sample's size."""
+        lo, hi = self.specimen.bounds()
+        t = self.world.time
+        last, self.state["bounds"] = self.state.get("bounds"), (t, lo, hi)
+        if last is not None and t > last[0]:
+            rate = np.log((hi - lo) / (last[2] - last[1])) / (t - last[0])
+            self.world.set_damping_reference(np.diag(rate), 0.5 * (lo + hi))
+
+    def _end_shear(self, test):
+        if self.damping_reference:
+            self.world.set_damping_reference(None)
 
     def _shear_done(self, test) -> bool:
         # cheap reads only (wall forces and positions); the history row is separate

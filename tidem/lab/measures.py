@@ -222,6 +222,23 @@ def grain_contact_counts(gi, gj, n: int) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ all at once
+def unbalanced_force_ratio(cf: dict, n: int, dim: int) -> float:
+    """Mean magnitude of the net contact force on a particle over the mean contact
+    force (pairs, and walls where ``cf`` has them): 0 in static equilibrium
+    (PFC's mean unbalanced force ratio; YADE's ``unbalancedForce``)."""
+    f = cf["force"]
+    net = np.zeros((n, dim))
+    np.add.at(net, cf["j"], f)
+    np.add.at(net, cf["i"], -f)
+    forces = [np.linalg.norm(f, axis=1)]
+    if len(cf.get("wall_force", ())):
+        np.add.at(net, cf["wall_particle"], -cf["wall_force"])
+        forces.append(np.linalg.norm(cf["wall_force"], axis=1))
+    mean_contact = np.concatenate(forces).mean() if sum(map(len, forces)) else 0.0
+    return float(np.linalg.norm(net, axis=1).mean() / mean_contact) if mean_contact > 0 \
+        else math.inf
+
+
 def packing_state(world, volume: float, cf: dict | None = None) -> dict:
     """Every packing measure of a World inside ``volume`` (the specimen's):
     coordination (CN, CN_eff), porosity (n, n_eff, e), fabric, the Love-Weber

@@ -30,10 +30,23 @@ import math
 import numpy as np
 
 from ..generate.psd import solid_volume
+from .measures import unbalanced_force_ratio
 
 # servo updates the shear's feed-forward averages its strain rates over: its poles
 # are real for a loop gain of 4 / 40 = 1 / response_servos or more (tidem.lab.servo)
 FEED_FORWARD_UPDATES = 40
+
+# equilibrium: mean unbalanced force below 1 % of the mean contact force
+UNBALANCED_TOLERANCE = 0.01
+
+# the servo for shearing at I ~ 1e-3: an update every 5 steps, the response in 2
+# updates, the feed-forward over 40 (200 steps).  The default (T = 500 steps) lags by
+# tens of percent there (measured on a dense 400-disk sample: sigma3 30 % high on
+# average, 55 % at most); on the same sample (I = 1e-3, periodic_vs_walls) every
+# 20 steps and T = 40 steps held it within 0.78 % on average, 2.2 % at most, every
+# 10 steps 0.26 / 0.77 %, and these settings 0.14 / 0.47 %: the Love-Weber stress
+# of a small packing moves with each rearrangement, only a quick servo follows it
+QUICK_SERVO = {"servo_every": 5, "response_servos": 2.0, "feed_forward_updates": 40}
 
 
 class PeriodicCellTest:
@@ -56,8 +69,8 @@ class PeriodicCellTest:
                  axis: int = -1, inertial_number: float = 1e-3,
                  max_strain_rate: float | None = None, servo_every: int = 50,
                  response_servos: float = 10.0, stress_tolerance: float = 0.005,
-                 unbalanced_tolerance: float = 0.01, record_every: int | None = None,
-                 feed_forward_updates: int | None = FEED_FORWARD_UPDATES):
+                 unbalanced_tolerance: float = UNBALANCED_TOLERANCE, record_every: int | None = None,
+                 feed_forward_updates: int | None = FEED_FORWARD_UPDATES, ramp_steps: int = 0):
         if not (world.any_periodic and all(world.periodic)):
             raise ValueError("PeriodicCellTest: the world must be periodic along every axis "
                              "(World(periodic=True))")
@@ -69,6 +82,8 @@ class PeriodicCellTest:
             raise ValueError("PeriodicCellTest: axial_strain_rate must be > 0 (compression)")
         if servo_every < 1:
             raise ValueError("PeriodicCellTest: servo_every must be >= 1 step")
+        if ramp_steps < 0:
+            raise ValueError(f"PeriodicCellTest: ramp_steps must be >= 0, got {ramp_steps}")
         if feed_forward_updates is not None and not feed_forward_updates > 1:
             raise ValueError("PeriodicCellTest: feed_forward_updates must be > 1 (or None: off), "
                              f"got {feed_forward_updates}")
@@ -86,16 +101,20 @@ class PeriodicCellTest:
         self.unbalanced_tolerance = float(unbalanced_tolerance)
         self.record_every = int(record_every or 10 * self.servo_every)
         self.feed_forward_updates = feed_forward_updates
+        self.ramp_steps = int(ramp_steps)
+        self._phase_start = 0
         self._feed = np.zeros(self.dim)     # feed-forward strain rate per axis (shear only)
         self.phase = "compress"
         self.history: list[dict] = []
         self._origin = None                 # cell size at the start of the phase
         self._peak = (-np.inf, 0.0)         # (mobilised friction, axial strain) at the peak
+        self._servo_log: list[tuple] = []   # (step, sigma3) at each servo update of the shear
         self._last_record = None
 
     # ------------------------------------------------------------------ measures
-    def measure(self) -> dict:
-        """Stress, servo stiffness, coordination and unbalanced force of the packing now."""
+    def measure(self, unbalanced: bool = True) -> dict:
+        """Stress, servo stiffness, coordination and (with ``unbalanced``) the
+        unbalanced force ratio of the packing now (NaN without)."""
         w = self.w
         c = w.contact_forces(walls=False)
         vol = w.cell_volume()
@@ -104,14 +123,9 @@ class PeriodicCellTest:
         fn = np.einsum("ca,ca->c", f, n)
         k = np.where(c["overlap"] > 0, fn / np.maximum(c["overlap"], 1e-300), 0.0)
         stiff = (k[:, None] * (n * l) ** 2).sum(axis=0) / vol
-        net = np.zeros((w.n, self.dim))
-        np.add.at(net, c["j"], f)
-        np.add.at(net, c["i"], -f)
-        mean_contact = np.linalg.norm(f, axis=1).mean() if len(f) else 0.0
-        unbalanced = (np.linalg.norm(net, axis=1).mean() / mean_contact) if mean_contact > 0 \
-            else np.inf
+        ratio = unbalanced_force_ratio(c, w.n, self.dim) if unbalanced else np.nan
         return {"sigma": sigma, "stiffness": stiff, "coordination": 2.0 * len(f) / max(1, w.n),
-                "unbalanced": float(unbalanced)}
+                "unbalanced": float(ratio)}
 
     def max_strain_rate(self) -> float:
         """The servo's largest strain rate: as given, or at the inertial number
@@ -156,6 +170,7 @@ class PeriodicCellTest:
         self._target_strain = float(axial_strain)
         self._post_peak = post_peak_strain
         self._peak = (-np.inf, 0.0)          # (mobilised friction, axial strain) at the peak
+        self._servo_log = []                 # (step, sigma3) at every servo update
         done = self._loop(max_steps, self._shear_rates)
         self.w.set_cell_strain_rate(np.zeros(self.dim))
         if done:
@@ -167,6 +182,7 @@ class PeriodicCellTest:
         self._cap = self.max_strain_rate()
         self._feed = np.zeros(self.dim)
         self._origin = self.w.cell_size()
+        self._phase_start = self.w.step_count
         self._last_record = None
 
     def _compress_rates(self, m: dict):
@@ -178,11 +194,22 @@ class PeriodicCellTest:
 
     def _shear_rates(self, m: dict):
         strain = self.strains()[0]
+        s = np.diag(m["sigma"])
+        self._servo_log.append((self.w.step_count, float(s[self.lateral].mean())))
         if strain >= self._target_strain or self._past_peak(m, strain):
             return None
         rates = [self._servo_rate(d, m) for d in range(self.dim)]
-        rates[self.axis] = -self.axial_rate
+        rates[self.axis] = -self.axial_rate * self._ramp()
         return rates
+
+    def _ramp(self) -> float:
+        """The axial rate's fraction: it grows linearly over ``ramp_steps`` (as the
+        walled test's platens), so the lateral servo follows the start of the
+        shear instead of meeting a step in the rate."""
+        if self.ramp_steps <= 0:
+            return 1.0
+        done = self.w.step_count - self._phase_start + 0.5 * self.servo_every
+        return min(1.0, done / self.ramp_steps)
 
     def _past_peak(self, m: dict, strain: float) -> bool:
         s = np.diag(m["sigma"])
@@ -196,11 +223,14 @@ class PeriodicCellTest:
         w = self.w
         end = w.step_count + int(max_steps)
         while True:
-            m = self.measure()
+            # the unbalanced force only where it is used: the compression's
+            # equilibrium check and the history records (the shear's servo updates
+            # come many times per record)
+            m = self.measure(unbalanced=self.phase == "compress" or self._record_due())
             self._record(m)
             rates = rates_of(m)
             if rates is None:
-                self._record(m, force=True)
+                self._record(m if np.isfinite(m["unbalanced"]) else self.measure(), force=True)
                 return True
             if w.step_count >= end:
                 return False
@@ -215,11 +245,13 @@ class PeriodicCellTest:
         eps = np.log(self._origin / size)
         return float(eps[self.axis]), float(eps.sum())
 
+    def _record_due(self) -> bool:
+        return self._last_record is None or \
+            self.w.step_count - self._last_record >= self.record_every
+
     def _record(self, m: dict, force: bool = False):
         w = self.w
-        if self._last_record == w.step_count or (
-                not force and self._last_record is not None
-                and w.step_count - self._last_record < self.record_every):
+        if self._last_record == w.step_count or not (force or self._record_due()):
             return
         self._last_record = w.step_count
         s = np.diag(m["sigma"]).copy()
@@ -246,6 +278,17 @@ class PeriodicCellTest:
     @property
     def peak_strain(self) -> float:
         return self._peak[1]
+
+    def sigma3_deviation(self, skip_steps: int = 0) -> tuple[float, float]:
+        """Mean and largest ``|sigma3 - confining| / confining`` of the last shear
+        at every servo update (as the walled tests' checks), leaving out its first
+        ``skip_steps`` steps."""
+        log = np.array(self._servo_log, float).reshape(-1, 2)
+        log = log[log[:, 0] - log[0, 0] >= skip_steps] if len(log) else log
+        if not len(log):
+            raise ValueError("PeriodicCellTest: no shear yet (run shear first)")
+        dev = np.abs(log[:, 1] / self.confining - 1.0)
+        return float(dev.mean()), float(dev.max())
 
     def history_arrays(self, phase: str | None = None) -> dict:
         """The history as numpy arrays (one per key), optionally of one phase."""
@@ -317,8 +360,8 @@ def prepare_periodic(test: PeriodicCellTest, material: str | None = None, recipe
 # ---------------------------------------------------------------------- walls against cell
 def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, sigma3: float,
                        inertial_number: float = 1e-3, max_strain: float = 0.1,
-                       post_peak_strain: float | None = 0.02, lateral_rate_cap: float = 4.0,
-                       arch: str | None = None) -> dict:
+                       post_peak_strain: float | None = 0.02,
+                       lateral_rate_cap: float | None = None, arch: str | None = None) -> dict:
     """The same sample sheared in walls and in a periodic cell; their peak
     friction angles.
 
@@ -332,7 +375,10 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     of ``inertial_number`` at ``sigma3`` (seed 003 §2.3) to ``max_strain``, or
     ``post_peak_strain`` past the peak; the lateral servo may strain the sample
     at up to ``lateral_rate_cap`` times the axial rate in both (a dense sample
-    dilates: its lateral rate exceeds the axial one).  The peak friction angle is
+    dilates: its lateral rate exceeds the axial one; default
+    :data:`tidem.lab.biaxial.LATERAL_RATE_CAP`).  The walled test's damping acts
+    on the velocity relative to the walls' affine field, as the cell's does
+    relative to its own (``AxialCompression``).  The peak friction angle is
     asin((sigma1 - sigma3) / (sigma1 + sigma3)) at the largest stress ratio: wall
     stresses (seed 001 eq. 4-5) in walls, the Love-Weber stress in the cell.
 
@@ -340,27 +386,28 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     each with n (particles), porosity, CN after consolidation, phi_peak_deg,
     eps1_at_peak, steps, ``curve`` (eps1 and the mobilised friction angle
     phi_deg, arrays), and the deviation of sigma3 from its target (mean, max;
-    walls: at the checks of the shear, cell: at its history records)."""
+    walls: at the checks of the shear, every 50 steps; cell: at its servo updates,
+    :meth:`PeriodicCellTest.sigma3_deviation`)."""
     from ..calibrate.fits import mobilised_friction_angle
     from ..generate import prep
-    from .biaxial import AxialCompression, Biaxial
+    from .biaxial import LATERAL_RATE_CAP, AxialCompression, Biaxial
     from .cases import rate_for_inertial_number
 
     size = np.asarray(size, float)
     dim = len(size)
     sample = prep.random_box_sample(psd, np.zeros(dim), size, porosity,
                                     np.random.default_rng(seed), material, arch=arch)
-    report = prep.prepare(sample, sigma3, recipe="dense")
+    # both to equilibrium (the cell's unbalanced force criterion): walls alone hold
+    # sigma3 before the packing inside settles (tidem.lab.protocol.consolidation_phase)
+    report = prep.prepare(sample, sigma3, recipe="dense", unbalanced=UNBALANCED_TOLERANCE)
     w = sample.world
     rate = rate_for_inertial_number(w, sigma3, inertial_number)
     cls = Biaxial if dim == 2 else AxialCompression
     start = w.step_count
-    lateral = [a for a in range(dim) if a != sample.specimen.axial_axis]
-    # each of the two walls of a lateral axis moves at most at half the cap's strain rate
-    cap = 0.5 * lateral_rate_cap * rate * float(min(size[lateral]))
+    lateral_rate_cap = LATERAL_RATE_CAP if lateral_rate_cap is None else lateral_rate_cap
     test = cls(sample, sigma3=sigma3, strain_rate=rate, max_strain=max_strain,
                post_peak_strain=post_peak_strain, consolidate=False, ramp_steps=500,
-               history_every=1000, servo_cap=cap)
+               history_every=1000, lateral_rate_cap=lateral_rate_cap)
     test.run(None)
     s = test.summary()
     checks = np.array(test.state["checks"], float)          # step, eps1, sigma1/sigma3, sigma3
@@ -374,21 +421,18 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     w.destroy()
 
     wp = periodic_sample(psd, size, porosity, np.random.default_rng(seed), material, arch=arch)
-    # a servo ten times as quick as the default (updates every 20 steps, response
-    # 2 updates): at the default's T = 500 steps its lag rate K T exceeds sigma3
-    # itself at I = 1e-3 (measured: sigma3 30 % high on average, 55 % at most)
     cell = PeriodicCellTest(wp, confining=sigma3, axial_strain_rate=rate,
-                            max_strain_rate=lateral_rate_cap * rate, servo_every=20,
-                            response_servos=2.0, feed_forward_updates=20, record_every=100)
+                            max_strain_rate=lateral_rate_cap * rate, ramp_steps=500,
+                            record_every=100, **QUICK_SERVO)
     prepared = prepare_periodic(cell)
     start = wp.step_count
     cell.shear(max_strain, post_peak_strain=post_peak_strain)
     h = cell.history_arrays("shear")
+    deviation = cell.sigma3_deviation()
     periodic = {"n": wp.n, "porosity": prepared["porosity"], "CN": prepared["CN"],
                 "phi_peak_deg": cell.peak_friction_angle(), "eps1_at_peak": cell.peak_strain,
                 "steps": wp.step_count - start, "converged": prepared["converged"],
-                "sigma3_deviation_mean": float(np.mean(np.abs(h["sigma3"] / sigma3 - 1.0))),
-                "sigma3_deviation_max": float(np.max(np.abs(h["sigma3"] / sigma3 - 1.0))),
+                "sigma3_deviation_mean": deviation[0], "sigma3_deviation_max": deviation[1],
                 "curve": {"eps1": h["axial_strain"],
                           "phi_deg": np.degrees(np.arcsin(h["mobilised_friction"]))}}
     wp.destroy()

@@ -26,6 +26,7 @@ from typing import Callable
 import numpy as np
 
 from .. import io as tio
+from . import measures as M
 
 
 class ProtocolError(RuntimeError):
@@ -247,10 +248,19 @@ class LabTest:
 # ---------------------------------------------------------------------- standard phases
 def consolidation_phase(stress: float, tol: float = 0.005, hold_checks: int = 5,
                         max_steps: int = 200_000, walls=None, name: str = "consolidate",
-                        check_every: int | None = None) -> Phase:
+                        check_every: int | None = None,
+                        unbalanced: float | None = None) -> Phase:
     """Isotropic consolidation by servo: every specimen wall (or ``walls``) to
     ``stress``; done once each wall has stayed within ``tol`` (relative, 0.5 %
-    by default, seed 003 §2.3) of it for ``hold_checks`` checks in a row."""
+    by default, seed 003 §2.3) of it for ``hold_checks`` checks in a row, and,
+    with ``unbalanced``, the packing is in equilibrium: its unbalanced force
+    ratio (:func:`tidem.lab.measures.unbalanced_force_ratio`) below that.
+
+    Why the equilibrium: the walls reach their stress long before the packing
+    inside has settled (a frictionless dense sample in some 300 steps); friction
+    restored then freezes a packing looser than the one it settles into (measured
+    on 400 disks: porosity 0.169 and CN 3.84 four diameters from the walls,
+    against 0.160 and 4.02 in a periodic cell consolidated to equilibrium)."""
     if not stress > 0:
         raise ValueError(f"consolidation stress must be > 0, got {stress}")
 
@@ -264,10 +274,20 @@ def consolidation_phase(stress: float, tol: float = 0.005, hold_checks: int = 5,
         dev = test.servo.deviation(test.state["consolidate_walls"])
         test.state["within"] = test.state["within"] + 1 if dev < tol else 0
         test.state["deviation"] = dev
-        return test.state["within"] >= hold_checks
+        if test.state["within"] < hold_checks:
+            return False
+        if unbalanced is None:
+            return True
+        w = test.world
+        test.state["unbalanced"] = M.unbalanced_force_ratio(w.contact_forces(), w.n, w.dim)
+        return test.state["unbalanced"] < unbalanced
 
     def why(test):
-        return f"stress deviation {test.state.get('deviation', math.nan):.3g} > {tol}"
+        out = f"stress deviation {test.state.get('deviation', math.nan):.3g} (tol {tol})"
+        if unbalanced is not None:
+            out += f", unbalanced force ratio {test.state.get('unbalanced', math.nan):.3g} " \
+                   f"(tol {unbalanced})"
+        return out
 
     return Phase(name, enter=enter, done=done, max_steps=max_steps, check_every=check_every,
-                 info={"stress": stress, "tol": tol, "why": why})
+                 info={"stress": stress, "tol": tol, "unbalanced": unbalanced, "why": why})

@@ -194,7 +194,7 @@ class Servo:
             if k in self.targets:
                 cap = self.caps[k]
                 if cap is None:
-                    cap = self._quasi_static_speed() * self._length_along(k, lengths)
+                    cap = self.quasi_static_speed(k, lengths)
                 want.update(mode="control", target_force=self.targets[k] * areas[k],
                             gain=self.alpha / self._kn[k], cap=cap, group=self.groups[k],
                             feed_rate=self._feed_rate())
@@ -218,12 +218,25 @@ class Servo:
             return float(self.stress_scale)
         return max(self.targets.values(), default=0.0)
 
-    def _quasi_static_speed(self) -> float:
+    def quasi_static_speed(self, wall: int, lengths=None) -> float:
+        """The default speed cap of ``wall``: u_max = L I_max sqrt(p / rho) / d
+        (module doc)."""
+        lengths = self.specimen.lengths() if lengths is None else lengths
+        return self._quasi_static_rate() * self._length_along(wall, lengths)
+
+    def _quasi_static_rate(self) -> float:
         """u_max / L = I_max sqrt(p / rho) / d (seed 003's inertial number)."""
         p = self._stress_scale()
         if not p > 0:
             raise ValueError("servo: every target is zero; give a cap [m/s] or a stress_scale")
         return self.max_inertial_number * math.sqrt(p / self._density) / self._d_mean
+
+    def speed_for_strain_rate(self, wall: int, rate: float, lengths=None) -> float:
+        """The speed [m/s] at which ``wall`` strains the specimen at ``rate`` [1/s]
+        along its axis, sharing it with the opposite wall (a box's pair, each at
+        ``rate L / 2``; a cylinder's lateral wall: radially at ``rate R``)."""
+        lengths = self.specimen.lengths() if lengths is None else lengths
+        return 0.5 * float(rate) * self._length_along(wall, lengths)
 
     def _length_along(self, wall: int, lengths) -> float:
         a = self.specimen.axis_of(wall)
