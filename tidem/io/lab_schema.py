@@ -293,7 +293,8 @@ _TOL = Param(float, 0.005, bounds=(Open(0), Open(1)),
 _CONSOLIDATION_STEPS = Param(int, 200_000, bounds=(1, None), doc="limit of the test's consolidation phase")
 _SERVO_CAP = Param(float, None, bounds=POSITIVE, unit="m/s",
                    doc="speed limit of the servo walls; unset = the speed of inertial number 1e-3 "
-                       "(shearing: or, if faster, that of 4 times the axial strain rate laterally)")
+                       "(the side walls in a compression test's shear: 4 times the axial "
+                       "strain rate if faster)")
 
 
 def _compression_fields() -> dict:
