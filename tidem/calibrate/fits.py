@@ -163,6 +163,27 @@ def friction_angles(sigma1, sigma3, residual_fraction: float = 0.2, eps1=None) -
     }, n_points=int(phi.size))
 
 
+def strain_window_peak(eps1, values, window: float) -> tuple[float, float]:
+    """The largest mean of ``values`` over consecutive windows of ``eps1`` of
+    width ``window`` (from the first eps1), and the middle eps1 of that window.
+
+    Why: the largest single sample of a noisy curve grows with the number of
+    samples taken, so two tests sampled at different rates (a servo checked
+    every 5 or every 50 steps) would not compare; a mean over a strain window
+    does not depend on the sampling."""
+    where = "strain_window_peak"
+    e1, y = _arrays(where, 1, eps1=eps1, values=values)
+    if e1.size != y.size:
+        raise ValueError(f"{where}: eps1 has {e1.size} points, values {y.size}")
+    if not window > 0:
+        raise ValueError(f"{where}: window must be > 0, got {window}")
+    k = np.floor((e1 - e1[0]) / window).astype(np.int64)
+    bins, inverse = np.unique(k, return_inverse=True)
+    means = np.bincount(inverse, weights=y) / np.bincount(inverse)
+    best = int(np.argmax(means))
+    return float(means[best]), float(e1[0] + (bins[best] + 0.5) * window)
+
+
 def mohr_coulomb_envelope(sigma1, sigma3, cohesion: bool = True) -> Fit:
     """Mohr-Coulomb envelope |tau| = c + sigma tan(phi) (seed 001 eq. 3) from failure states.
 

@@ -8,7 +8,8 @@ keeps its domain extent in ``H`` (for the volume) and never deforms.
 The neighbour list stores, per pair, the integer image ``k`` (each component
 -1, 0 or 1) of the partner: its image sits at ``x_j + H k`` and moves at
 ``v_j + dH/dt k``.  Stored at the build, it stays right while the cell deforms
-and while a particle drifts out of the cell until the next build wraps it back.
+and while a particle drifts out of the cell until the next build wraps it back
+(to ``x - H k``, at the velocity ``v - dH/dt k`` of that image).
 
 Deformation: the cell velocity ``dH/dt`` is held constant between two settings
 of the velocity gradient ``L`` (``dH/dt = L H`` at the setting), and each setting

@@ -108,7 +108,7 @@ class PeriodicCellTest:
         self.history: list[dict] = []
         self._origin = None                 # cell size at the start of the phase
         self._peak = (-np.inf, 0.0)         # (mobilised friction, axial strain) at the peak
-        self._servo_log: list[tuple] = []   # (step, sigma3) at each servo update of the shear
+        self._servo_log: list[tuple] = []   # (step, eps1, sigma1, sigma3) at each servo update
         self._last_record = None
 
     # ------------------------------------------------------------------ measures
@@ -170,7 +170,7 @@ class PeriodicCellTest:
         self._target_strain = float(axial_strain)
         self._post_peak = post_peak_strain
         self._peak = (-np.inf, 0.0)          # (mobilised friction, axial strain) at the peak
-        self._servo_log = []                 # (step, sigma3) at every servo update
+        self._servo_log = []                 # (step, eps1, sigma1, sigma3) at every servo update
         done = self._loop(max_steps, self._shear_rates)
         self.w.set_cell_strain_rate(np.zeros(self.dim))
         if done:
@@ -195,7 +195,8 @@ class PeriodicCellTest:
     def _shear_rates(self, m: dict):
         strain = self.strains()[0]
         s = np.diag(m["sigma"])
-        self._servo_log.append((self.w.step_count, float(s[self.lateral].mean())))
+        self._servo_log.append((self.w.step_count, strain, float(s[self.axis]),
+                                float(s[self.lateral].mean())))
         if strain >= self._target_strain or self._past_peak(m, strain):
             return None
         rates = [self._servo_rate(d, m) for d in range(self.dim)]
@@ -283,12 +284,16 @@ class PeriodicCellTest:
         """Mean and largest ``|sigma3 - confining| / confining`` of the last shear
         at every servo update (as the walled tests' checks), leaving out its first
         ``skip_steps`` steps."""
-        log = np.array(self._servo_log, float).reshape(-1, 2)
+        log = self.servo_log()
         log = log[log[:, 0] - log[0, 0] >= skip_steps] if len(log) else log
         if not len(log):
             raise ValueError("PeriodicCellTest: no shear yet (run shear first)")
-        dev = np.abs(log[:, 1] / self.confining - 1.0)
+        dev = np.abs(log[:, 3] / self.confining - 1.0)
         return float(dev.mean()), float(dev.max())
+
+    def servo_log(self) -> np.ndarray:
+        """The last shear at every servo update: rows (step, axial strain, sigma1, sigma3)."""
+        return np.array(self._servo_log, float).reshape(-1, 4)
 
     def history_arrays(self, phase: str | None = None) -> dict:
         """The history as numpy arrays (one per key), optionally of one phase."""
@@ -382,9 +387,12 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     asin((sigma1 - sigma3) / (sigma1 + sigma3)) at the largest stress ratio: wall
     stresses (seed 001 eq. 4-5) in walls, the Love-Weber stress in the cell.
 
-    Returns ``{"walls": {...}, "periodic": {...}, "difference_deg": phi_walls - phi_periodic}``,
-    each with n (particles), porosity, CN after consolidation, phi_peak_deg,
-    eps1_at_peak, steps, ``curve`` (eps1 and the mobilised friction angle
+    Returns ``{"walls": {...}, "periodic": {...}, "difference_deg": phi_walls - phi_periodic,
+    "difference_window_deg"}``, each with n (particles), porosity, CN after
+    consolidation, phi_peak_deg, eps1_at_peak (the largest sample: walls every 50
+    steps, the cell at every servo update), phi_peak_window_deg and
+    eps1_at_window_peak (the largest mean over windows of ``PEAK_WINDOW`` axial
+    strain, which does not depend on the sampling), steps, ``curve`` (eps1 and the mobilised friction angle
     phi_deg, arrays), and the deviation of sigma3 from its target (mean, max;
     walls: at the checks of the shear, every 50 steps; cell: at its servo updates,
     :meth:`PeriodicCellTest.sigma3_deviation`)."""
@@ -416,6 +424,8 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
              "eps1_at_peak": s["eps1_at_peak"], "steps": w.step_count - start,
              "sigma3_deviation_mean": s["sigma3_deviation_mean"],
              "sigma3_deviation_max": s["sigma3_deviation_max"],
+             "love_weber_error_max_to_peak": s["love_weber_error_max_to_peak"],
+             **_window_peak(checks[:, 1], (checks[:, 2] - 1.0) / (checks[:, 2] + 1.0)),
              "curve": {"eps1": checks[:, 1],
                        "phi_deg": mobilised_friction_angle(checks[:, 2], np.ones(len(checks)))}}
     w.destroy()
@@ -429,13 +439,28 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     cell.shear(max_strain, post_peak_strain=post_peak_strain)
     h = cell.history_arrays("shear")
     deviation = cell.sigma3_deviation()
+    log = cell.servo_log()
     periodic = {"n": wp.n, "porosity": prepared["porosity"], "CN": prepared["CN"],
                 "phi_peak_deg": cell.peak_friction_angle(), "eps1_at_peak": cell.peak_strain,
                 "steps": wp.step_count - start, "converged": prepared["converged"],
                 "sigma3_deviation_mean": deviation[0], "sigma3_deviation_max": deviation[1],
+                **_window_peak(log[:, 1], (log[:, 2] - log[:, 3]) / (log[:, 2] + log[:, 3])),
                 "curve": {"eps1": h["axial_strain"],
                           "phi_deg": np.degrees(np.arcsin(h["mobilised_friction"]))}}
     wp.destroy()
     return {"walls": walls, "periodic": periodic,
-            "difference_deg": walls["phi_peak_deg"] - periodic["phi_peak_deg"]}
+            "difference_deg": walls["phi_peak_deg"] - periodic["phi_peak_deg"],
+            "difference_window_deg": walls["phi_peak_window_deg"] - periodic["phi_peak_window_deg"]}
+
+
+# axial strain over which compare_with_walls averages the mobilised friction for
+# its windowed peak (tidem.calibrate.fits.strain_window_peak)
+PEAK_WINDOW = 0.0025
+
+
+def _window_peak(eps1, mobilised) -> dict:
+    from ..calibrate.fits import strain_window_peak
+
+    peak, at = strain_window_peak(eps1, mobilised, PEAK_WINDOW)
+    return {"phi_peak_window_deg": math.degrees(math.asin(peak)), "eps1_at_window_peak": at}
 
