@@ -254,3 +254,17 @@ def test_bad_input_messages():
         fits.secant_modulus_e50(np.arange(5.0), np.arange(4.0))
     with pytest.raises(ValueError, match="non-finite"):
         fits.mobilised_friction_angle([1.0, np.nan], [1.0, 1.0])
+
+
+def test_strain_window_peak_is_the_largest_window_mean_not_the_largest_sample():
+    # 100 samples over 1 % strain, windows of 0.25 %: 25 samples each, the value is
+    # the window's index; one sample of 20 in the first window lifts its mean to
+    # 0.8 only, so the peak is the last window's 3, at its middle eps1 = 0.875 %
+    eps1 = np.arange(100) * 1e-4
+    values = np.floor(eps1 / 0.0025)          # the window index, as the function bins
+    values[10] = 20.0
+    peak, at = fits.strain_window_peak(eps1, values, 0.0025)
+    assert peak == pytest.approx(3.0)
+    assert at == pytest.approx(0.00875)
+    with pytest.raises(ValueError, match="window must be > 0"):
+        fits.strain_window_peak(eps1, values, 0.0)
