@@ -8,7 +8,8 @@ keeps its domain extent in ``H`` (for the volume) and never deforms.
 The neighbour list stores, per pair, the integer image ``k`` (each component
 -1, 0 or 1) of the partner: its image sits at ``x_j + H k`` and moves at
 ``v_j + dH/dt k``.  Stored at the build, it stays right while the cell deforms
-and while a particle drifts out of the cell until the next build wraps it back.
+and while a particle drifts out of the cell until the next build wraps it back
+(to ``x - H k``, at the velocity ``v - dH/dt k`` of that image).
 
 Deformation: the cell velocity ``dH/dt`` is held constant between two settings
 of the velocity gradient ``L`` (``dH/dt = L H`` at the setting), and each setting
@@ -156,21 +157,16 @@ class Cell:
         return self.laff[None] @ (x - ti.Vector(self.lo, dt=self.dtype))
 
     @ti.func
-    def wrapped(self, x):
-        """``x`` moved by whole cell vectors into the cell on the periodic axes
-        (untouched when already inside, so a rebuild does not perturb it)."""
+    def outside(self, x):
+        """The whole cell vectors ``k`` (periodic axes) by which ``x`` lies outside
+        the cell: ``x - H k`` is inside (k = 0 when already inside, so a rebuild
+        does not perturb it)."""
         s = self.hinv[None] @ (x - ti.Vector(self.lo, dt=self.dtype))
         k = ti.Vector.zero(self.dtype, self.dim)
-        moved = False
         for d in ti.static(range(self.dim)):
             if ti.static(self.periodic[d]):
                 k[d] = ti.floor(s[d])
-                if k[d] != 0.0:
-                    moved = True
-        out = x
-        if moved:
-            out = x - self.h[None] @ k
-        return out
+        return k
 
     @ti.func
     def advance(self, dt):
