@@ -891,13 +891,15 @@ def _run_stability_case(case, out_dir, steps, resume, arch, log) -> dict:
     if steps is not None:
         raise CaseError("--steps", "a slope or dyke case runs until its verdict; shorten it with "
                                    "--set judge.max_steps=N")
-    if resume:
-        raise CaseError("--resume", "slope and dyke cases do not write checkpoints; run again")
     if "shaking" in case:
-        from .seismic.cases import run_dyke_case as runner
-    else:
-        from .stability.cases import run_slope_case as runner
-    return runner(case, out_dir, arch=arch, log=log or _stderr_log)
+        from .seismic.cases import run_dyke_case
+
+        return run_dyke_case(case, out_dir, arch=arch, log=log or _stderr_log, resume=resume)
+    if resume:
+        raise CaseError("--resume", "slope cases do not write checkpoints; run again")
+    from .stability.cases import run_slope_case
+
+    return run_slope_case(case, out_dir, arch=arch, log=log or _stderr_log)
 
 
 def run_case(case_or_path, out_dir, steps: int | None = None, resume: bool = False,

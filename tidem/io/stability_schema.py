@@ -241,6 +241,9 @@ SHAKING = Section({
     "chunk_steps": Param(int, None, bounds=(1, None),
                          doc="steps of constant base velocity; unset = 1/100 of a period"),
     "after_steps": Param(int, 0, bounds=(0, None), doc="steps after the signal, base at rest"),
+    "checkpoint_every": Param(int, 20_000, bounds=(0, None),
+                              doc="steps between the checkpoints of a shaking (0: none; the "
+                                  "settled dyke and each finished frequency are saved anyway)"),
     "layers": Param(int, 8, bounds=(1, None), doc="layers of the maximum-acceleration profile"),
     "a_yield_g": Param(float, "measured", bounds=POSITIVE, keywords=("measured",),
                        doc="yield acceleration of the Newmark estimate [g]; measured = by tilting "

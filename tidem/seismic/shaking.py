@@ -156,18 +156,28 @@ def chunk_acceleration(t, u) -> np.ndarray:
 
 def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = None,
           damping: float = 0.05, monitors: list | None = None, layers: int = 8,
-          after_steps: int = 0, log=None) -> ShakeResult:
+          after_steps: int = 0, log=None, checkpoint_every: int = 0, on_checkpoint=None,
+          resume: dict | None = None) -> ShakeResult:
     """Drive the base with ``signal`` along ``direction`` and record (module
     docstring).  ``chunk_steps`` default: 1/100 of the signal's shortest
     period (its frequency) or 1/2000 of a record, at least 1.  ``after_steps``:
-    steps run after the signal with the base at rest (the fill settling)."""
+    steps run after the signal with the base at rest (the fill settling).
+
+    Checkpoints: at the first chunk end past every ``checkpoint_every`` steps,
+    ``on_checkpoint(progress, state)`` gets the recording so far (a dict of
+    arrays and numbers) and the World's :meth:`state`, which the world then
+    reloads, as a resumed run does, so that a run and its resumption go on
+    from identical engine state (neighbour lists rebuilt alike).  ``resume``:
+    a ``progress`` of an earlier run of the same signal, the World already at
+    its ``state``; the shaking continues from its chunk."""
     say = log or (lambda _m: None)
     w = fill.world
     if not len(fill.base_ids):
         raise ValueError("shaking needs a base of particles (fill base: particles)")
     e = np.asarray(direction, float)
     e = e / np.linalg.norm(e)
-    dt = w.dt
+    # the step the run takes (a World restored from a saved state has yet to resolve it)
+    dt = w.dt or (w.dt_user or w.dt_safety * w.critical_timestep())
     f = getattr(signal, "frequency", None)
     if chunk_steps is None:
         span = (1.0 / f / 100.0) if f else signal.duration / 2000.0
@@ -179,20 +189,32 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     n_chunks = int(math.ceil(total / chunk_steps))
     bounds = np.round(np.linspace(0, total, n_chunks + 1)).astype(int)
     monitors = monitors if monitors is not None else default_monitors(fill)
-    ids = fill.active_fill()
-    x0 = w.positions
-    x_start = x0[ids].copy()
-    y = x0[ids, 1]
+    base_slots_ids = fill.base_ids
+    if resume is None:
+        ids = fill.active_fill()
+        x0 = w.positions
+        x_start = x0[ids].copy()
+        base_x0 = x0[base_slots_ids].copy()
+        step0, k0, wall_before = w.step_count, 0, 0.0
+        times, ub, layer_u = [], [], []
+        vel, pos = {m.name: [] for m in monitors}, {m.name: [] for m in monitors}
+    else:
+        ids, x_start, base_x0 = (np.asarray(resume[k]) for k in ("ids", "x_start", "base_x0"))
+        step0, k0, wall_before = int(resume["step0"]), int(resume["chunk"]), float(resume["wall"])
+        if int(resume["n_chunks"]) != n_chunks:
+            raise ValueError(f"resume: the checkpoint has {resume['n_chunks']} chunks, "
+                             f"this signal {n_chunks}")
+        times, ub = list(resume["times"]), list(resume["ub"])
+        layer_u = list(np.asarray(resume["layer_u"]))
+        vel = {m.name: list(resume[f"vel_{m.name}"]) for m in monitors}
+        pos = {m.name: list(resume[f"pos_{m.name}"]) for m in monitors}
+    y = x_start[:, 1]
     m_ids = w.masses[ids]
     edges = np.linspace(float(y.min()), float(y.max()) + 1e-9, layers + 1)
     weights = {m.name: m.weights() for m in monitors}
-    base_slots_ids = fill.base_ids
     w.set_flags(base_slots_ids, fixed=False, velocity_controlled=True)
     old_damping = w.local_damping
     w.local_damping = damping
-    base_x0 = x0[base_slots_ids].copy()
-    times, vel, pos, layer_u = [], {m.name: [] for m in monitors}, {m.name: [] for m in monitors}, []
-    ub = []
 
     def record(t_rel):
         xx, vv = w.positions, w.velocities
@@ -205,11 +227,23 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
         # layers by the particles' heights at the start (a layer follows its material)
         layer_u.append(_layer_means(xx[ids] @ e, m_ids, x_start[:, 1], edges))
 
+    def progress(chunk: int) -> dict:
+        """The recording after ``chunk`` chunks: what a resumed run needs."""
+        return {"chunk": chunk, "n_chunks": n_chunks, "step0": step0,
+                "wall": wall_before + _time.perf_counter() - wall0,
+                "ids": ids, "x_start": x_start, "base_x0": base_x0,
+                "times": np.asarray(times), "ub": np.asarray(ub),
+                "layer_u": np.asarray(layer_u),
+                **{f"vel_{n}": np.asarray(v) for n, v in vel.items()},
+                **{f"pos_{n}": np.asarray(p) for n, p in pos.items()}}
+
     wall0 = _time.perf_counter()
-    step0 = w.step_count
-    record(0.0)
+    if resume is None:
+        record(0.0)
+    next_checkpoint = ((w.step_count - step0) // checkpoint_every + 1) * checkpoint_every \
+        if checkpoint_every else None
     try:
-        for k in range(n_chunks):
+        for k in range(k0, n_chunks):
             first, last = int(bounds[k]), int(bounds[k + 1])
             steps, ta, tb = last - first, first * dt, last * dt
             vb = (float(signal.displacement(tb)) - float(signal.displacement(ta))) / (steps * dt)
@@ -220,6 +254,12 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
             record(tb)
             if n_chunks >= 10 and k % max(1, n_chunks // 10) == 0:
                 say(f"shaking: {tb:.3g} / {signal.duration:.3g} s")
+            if next_checkpoint is not None and w.step_count - step0 >= next_checkpoint \
+                    and k + 1 < n_chunks:
+                state = w.state()
+                on_checkpoint(progress(k + 1), state)
+                w.load_state(state)
+                next_checkpoint += checkpoint_every
         v = w.velocities
         v[base_slots_ids] = 0.0
         w.velocities = v
@@ -228,7 +268,7 @@ def shake(fill: Fill, signal, direction=(1.0, 0.0), chunk_steps: int | None = No
     finally:
         w.local_damping = old_damping
         w.set_flags(base_slots_ids, velocity_controlled=False, fixed=True)
-    wall = _time.perf_counter() - wall0
+    wall = wall_before + _time.perf_counter() - wall0
     t = np.asarray(times)
     ub = np.asarray(ub)
     base_moved = (w.positions[base_slots_ids] - base_x0) @ e

@@ -66,9 +66,11 @@ def _contact(case: dict, record: dict | None) -> str:
     return case["material"]["contact"]
 
 
-def build_case_fill(case: dict, arch: str | None = None, log=None, side_margin: float = 0.0):
-    """The fill of a case (built, compacted, settled) and the material record;
-    ``side_margin``: room in the domain beyond both ends of the base row."""
+def build_case_fill(case: dict, arch: str | None = None, log=None, side_margin: float = 0.0,
+                    prepare: bool = True):
+    """The fill of a case (built, compacted, settled; not run unless ``prepare``)
+    and the material record; ``side_margin``: room in the domain beyond both
+    ends of the base row."""
     from ..generate import psd_from_spec
 
     f = case["fill"]
@@ -89,7 +91,7 @@ def build_case_fill(case: dict, arch: str | None = None, log=None, side_margin: 
         spec.check()
     except ValueError as exc:
         raise CaseError("fill", str(exc)) from None
-    return build_fill(spec, log=log), record
+    return build_fill(spec, log=log, prepare=prepare), record
 
 
 def thresholds(case: dict) -> C.Thresholds:

@@ -33,7 +33,8 @@ from ..core.state import INACTIVE
 from . import criteria as C
 
 __all__ = ["FillSpec", "Fill", "build_fill", "slope_profile", "dyke_profile", "profile_height",
-           "judge", "JudgeResult", "deactivate", "active_ids", "set_wall_active"]
+           "judge", "JudgeResult", "deactivate", "active_ids", "set_wall_active", "save_fill",
+           "load_fill"]
 
 
 # ---------------------------------------------------------------------- profiles
@@ -233,6 +234,12 @@ class Fill:
         self.retaining = list(saved["retaining"])
         self.profile = saved["profile"]
 
+    def skin(self) -> float | None:
+        """The neighbour list's skin (a World rebuilt from a saved fill must use
+        the same one: the same grid, so the same lists)."""
+        w = self.world
+        return None if w.N is None else float(w.N.skin)
+
     # -- carving and release
     def carve(self, profile, settle_steps: int | None = None, retain: bool = True) -> dict:
         """Remove the fill particles above ``profile`` or cut by it; put
@@ -352,6 +359,34 @@ class WallRelease:
         self.done = not self.start_point
 
 
+def save_fill(path, saved: dict, meta: dict):
+    """Write a :meth:`Fill.save` to ``path`` (a checkpoint, tidem.io.checkpoint):
+    the World's arrays as members, the walls, profile, frictions and gravity in
+    the meta beside ``meta``."""
+    from ..io import save_checkpoint
+
+    walls = [{"point": p, "velocity": v, "active": on} for p, v, on in saved["walls"]]
+    save_checkpoint(path, {f"world_{k}": v for k, v in saved["world"].items()},
+                    {**meta, "fill": {"walls": walls, "retaining": saved["retaining"],
+                                      "profile": saved["profile"], "friction": saved["friction"],
+                                      "gravity": saved["gravity"]}})
+
+
+def load_fill(path) -> tuple[dict, dict]:
+    """``(saved, meta)`` from :func:`save_fill`: ``saved`` for :meth:`Fill.restore`."""
+    from ..io import load_checkpoint
+
+    state, meta = load_checkpoint(path)
+    f = meta.pop("fill")
+    saved = {"world": {k[6:]: np.asarray(v) for k, v in state.items() if k.startswith("world_")},
+             "walls": [(np.asarray(wl["point"], float), np.asarray(wl["velocity"], float),
+                        int(wl["active"])) for wl in f["walls"]],
+             "retaining": list(f["retaining"]),
+             "profile": None if f["profile"] is None else np.asarray(f["profile"], float),
+             "friction": dict(f["friction"]), "gravity": np.asarray(f["gravity"], float)}
+    return saved, meta
+
+
 def _area_porosity(x, r, lo, hi, inside=None) -> float:
     """1 - (disk area inside the box) / box area, the disks cut by the box
     edges counted by a fine grid of sample points (2D); ``inside(points)``:
@@ -394,8 +429,10 @@ def _materials(w, spec: FillSpec) -> tuple[str, float]:
     return name, mat.get("friction", 0.5)
 
 
-def build_fill(spec: FillSpec, log=None) -> Fill:
-    """Deposit and compact a fill (module docstring, step 1)."""
+def build_fill(spec: FillSpec, log=None, prepare: bool = True) -> Fill:
+    """Deposit and compact a fill (module docstring, step 1).  ``prepare``
+    False: the World, its particles and walls only, nothing run (the state of
+    a saved fill is loaded into it: :meth:`Fill.restore`)."""
     from ..core.world import World
     from ..cases import GrowthPlan
     from ..generate.packing import random_box
@@ -432,6 +469,8 @@ def build_fill(spec: FillSpec, log=None) -> Fill:
     walls["floor"] = w.add_plane([0.0, lo[1] + dmax], [0.0, 1.0], material="wall", name="floor")
     fill = Fill(world=w, spec=spec, fill_ids=fill_ids, base_ids=base_ids, walls=walls,
                 material=name, friction=mu)
+    if not prepare:
+        return fill
     # radius expansion, friction and gravity off (dense recipe, tidem.generate.prep)
     w.set_material(name, friction=0.0)
     plan = GrowthPlan.for_factor(pk.radius_expansion) if pk.radius_expansion > 1 else None
