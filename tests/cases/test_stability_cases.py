@@ -1,8 +1,9 @@
 """The slope and dyke cases through the CLI: they validate, bad input is a
 one-line error naming the key, a weak 66 deg slope loaded from a material file
 is declared unstable (seed 004 §3.3's steepest face) with every output written,
-and the dyke smoke run shakes at all three frequencies with the imposed base
-amplitude A / (2 pi f)^2."""
+the dyke smoke run shakes at all three frequencies with the imposed base
+amplitude A / (2 pi f)^2, and an interrupted shaking resumes from its checkpoint
+to the uninterrupted run's result."""
 
 import json
 import math
@@ -78,7 +79,7 @@ def test_weak_steep_slope_from_a_material_file_is_unstable(tmp_path, capsys):
         assert png in s["pictures"] and Image.open(out / png).size[0] > 100
 
 
-@pytest.mark.slow   # about a minute on two free cores (the 0.3 Hz cycle is 17,000 steps)
+# default CI: about 35 s of one core (compile included; the 0.3 Hz cycle is 8,600 steps)
 def test_dyke_smoke_shakes_at_three_frequencies(tmp_path, capsys):
     out = tmp_path / "dyke"
     code, text, err = run(["run", "dyke_shaking_2d", "--smoke", "--out", str(out)], capsys)
@@ -89,8 +90,9 @@ def test_dyke_smoke_shakes_at_three_frequencies(tmp_path, capsys):
         # seed 004 §4: the base moves by A / (2 pi f)^2 (0.55 cm, 5 cm, 55 cm at full PGA 0.2 g)
         closed = 0.2 * 9.81 / (2 * math.pi * r["frequency"]) ** 2
         assert r["base_check"]["base_range_half"] == pytest.approx(closed, rel=0.01)
-        # back where it started (to the signal's value at the last whole step)
-        assert abs(r["base_check"]["base_final"]) < 1e-6 * closed
+        # back where it started, to the signal's value at the last whole step: the cycle
+        # ends within dt / 2 of it, where u = (A / w^2)(1 - cos w t) is at most A dt^2 / 8
+        assert abs(r["base_check"]["base_final"]) <= 0.2 * 9.81 * s["dt"] ** 2 / 8 + 1e-9 * closed
         assert set(r["peaks"]) == {"crest", "mid_slope", "toe", "base"}
         # the base's chunk-mean velocities change by A h cos(w t) per chunk: its peak
         # acceleration is the PGA, within (w h)^2 / 12 = 3e-4 at 1/100 of a period
@@ -102,3 +104,45 @@ def test_dyke_smoke_shakes_at_three_frequencies(tmp_path, capsys):
     assert s["lateral_boundaries"].startswith("free field")
     # monitors are groups (centre-of-mass motion), not single disks
     assert all(m["particles"] >= 20 for m in s["monitors"].values())
+
+
+class _Interrupt(Exception):
+    """Stands for a run killed after its first shaking checkpoint."""
+
+
+@pytest.mark.slow   # three runs, each World compiling its kernels: about 80 s of one core
+def test_dyke_shake_resumes_from_its_checkpoint_to_the_same_result(tmp_path):
+    # A run interrupted after the first checkpoint of its shaking and resumed
+    # (--resume) gives bitwise the monitors and peaks of the uninterrupted run:
+    # both continue from the same engine state (the checkpoint reloaded alike).
+    # Expected difference: exactly zero (the CPU step is deterministic, as
+    # tests/physics/test_determinism.py checks).  A small dyke, one cycle at 3 Hz.
+    from tidem.cases import run_case
+
+    sets = ["shaking.frequencies=[3.0]", "shaking.checkpoint_every=150", "output.plots=false",
+            "fill.width=1.2", "fill.height=0.3", "dyke.length=1.2", "dyke.height=0.28",
+            "fill.psd.rmin=0.018", "fill.psd.rmax=0.027", "material.kn=2.0e5",
+            "fill.settle_steps=300", "criteria.window_steps=250", "judge.max_steps=500",
+            "judge.check_every=250"]
+    kw = {"smoke": True, "overrides": sets, "arch": "cpu"}
+    whole = run_case("dyke_shaking_2d", tmp_path / "whole", **kw)
+
+    def stop_at_checkpoint(message):
+        if "checkpoint at" in message:
+            raise _Interrupt(message)
+
+    with pytest.raises(_Interrupt):
+        run_case("dyke_shaking_2d", tmp_path / "cut", log=stop_at_checkpoint, **kw)
+    assert not (tmp_path / "cut" / "3Hz" / "monitors.csv").exists()
+    resumed = run_case("dyke_shaking_2d", tmp_path / "cut", resume=True, **kw)
+    assert resumed["resumed_from"]["chunk"] > 0 and whole["resumed_from"] is None
+    a, b = whole["runs"][0], resumed["runs"][0]
+    print(f"[verify] resumed at chunk {resumed['resumed_from']['chunk']} of the 3 Hz cycle: "
+          f"crest a_max {a['peaks']['crest']['a_max']:.4f} and {b['peaks']['crest']['a_max']:.4f}")
+    assert a["steps"] == b["steps"] and a["peaks"] == b["peaks"] and a["profile"] == b["profile"]
+    assert (tmp_path / "whole" / "3Hz" / "monitors.csv").read_bytes() == \
+        (tmp_path / "cut" / "3Hz" / "monitors.csv").read_bytes()
+    # nothing to resume from is a one-line input error
+    from tidem.io import CaseError
+    with pytest.raises(CaseError, match="--resume"):
+        run_case("dyke_shaking_2d", tmp_path / "empty", resume=True, **kw)

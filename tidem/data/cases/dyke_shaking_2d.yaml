@@ -13,7 +13,9 @@
 # The material: the keys below, or `material_file: material.yaml` from
 # `tidem calibrate`.  The full size takes a while (scripts/dyke_full.py records the
 # wall time of each frequency); `tidem run dyke_shaking_2d --smoke --out DIR` runs a
-# 1.2 m x 0.3 m dyke with one cycle of each frequency in a few minutes.
+# 1.2 m x 0.3 m dyke with one cycle of each frequency in about 40 s of one core.
+# Checkpoints (checkpoints/): the settled dyke, every shaking.checkpoint_every steps
+# and each finished frequency; `tidem run ... --resume` continues from the newest.
 name: dyke_shaking_2d
 dim: 2
 seed: 5
@@ -57,13 +59,18 @@ smoke:                       # --smoke: about 300 disks, one cycle of each frequ
   fill.psd: {type: uniform, rmin: 0.012, rmax: 0.018}
   fill.runout: 0.3
   fill.back_runout: 0.3
-  fill.settle_steps: 2000
-  fill.relax_steps: 100
+  # twice the default step (0.4 of sqrt(m/kn), PFC's usual margin): the one cycle at
+  # 0.3 Hz is 8,600 steps instead of 17,000; the peaks and permanent displacements
+  # stay those of 0.2 within the run-to-run scatter (docs/seismic.md); the step
+  # counts below are halved with it (the same simulated times)
+  fill.dt_safety: 0.4
+  fill.settle_steps: 1000
+  fill.relax_steps: 50
   dyke.length: 1.2
   dyke.height: 0.3
-  criteria.window_steps: 2000
-  judge.max_steps: 4000
-  judge.check_every: 500
+  criteria.window_steps: 1000
+  judge.max_steps: 2000
+  judge.check_every: 250
   shaking.signal.cycles: 1
   shaking.a_yield_g: 0.1
   shaking.layers: 4
