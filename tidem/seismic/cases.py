@@ -13,7 +13,8 @@ permanent displacement field: the failure mechanism) and, over all runs,
 ``max_acceleration.png`` and ``max_displacement.png`` against frequency (seed
 004 Fig. 11-12), ``acceleration_profile.png`` (peak acceleration of each layer
 over the PGA) and ``summary.json`` (peaks, amplification, the Newmark estimate
-beside the DEM's permanent displacement, wall time of each run).
+beside the DEM's permanent displacement, wall time of each run).  Restart files
+go to ``checkpoints/`` (:func:`run_dyke_case`, ``resume``).
 """
 
 from __future__ import annotations
