@@ -12,7 +12,9 @@ friction (fill and base) to each of ``--frictions`` and judges for ``--steps``
 steps or until it fails (the criteria and thresholds of the FoS test; no trial
 is called stable before its end), writing OUT/low_friction.json: per friction the
 verdict, the steps it ran (to failure), the displaced ratio, the largest
-displacement in largest diameters, and the table's bulk angle phi(mu).
+displacement in largest diameters, the mean horizontal and vertical displacement
+of the disks that moved more than one (sliding outwards, or settling), and the
+table's bulk angle phi(mu).
 """
 import argparse
 import json
@@ -68,9 +70,16 @@ def main():
         # the whole trial unless it fails (no early "stable": a slow failure starts late)
         r = judge(fill, th, max_steps=a.steps, check_every=500, min_steps=a.steps)
         ids = fill.active_fill()
-        moved = np.linalg.norm(w.positions[ids] - fill.x_ref[ids], axis=1)
+        du = w.positions[ids] - fill.x_ref[ids]
+        moved = np.linalg.norm(du, axis=1)
+        far = moved > dmax
         row = {"friction": mu, "verdict": r.verdict, "displaced_ratio": r.displaced_ratio,
                "largest_displacement_d": float(moved.max() / dmax),
+               # how the disks moved more than a diameter went: outwards (x) or down (y)
+               "moved_over_d": int(far.sum()),
+               "moved_mean_dx_d": float(du[far, 0].mean() / dmax) if far.any() else 0.0,
+               "moved_mean_dy_d": float(du[far, 1].mean() / dmax) if far.any() else 0.0,
+               "mean_dy_all_d": float(du[:, 1].mean() / dmax),
                "momentum_ratio": r.last.get("momentum_ratio"),
                "phi_table_deg": float(table.phi_deg(mu)), "steps": r.steps,
                "time_s": r.steps * w.dt}

@@ -67,8 +67,14 @@ def test_slope_stands_well_below_phi_and_fails_well_above(fill):
 
 # ---------------------------------------------------------------- bulk strength reduction
 # The fill of the FoS test: the disks of scripts/measure_phi_table.py's table
-# (tidem/data/stability/phi_of_mu_disks.json), 1.0 m x 0.3 m, contact friction 0.8.
+# (tidem/data/stability/phi_of_mu_disks.json), 2.0 m x 0.6 m, contact friction 0.8,
+# and its 0.5 m slope: 20 mean diameters high.  Half that size (a 0.25 m slope, 10
+# diameters) stood at 20 deg down to contact frictions whose bulk angle is 15 deg
+# (F = 1.7, +40 %), where the slope twice as high fails within 3,500 steps
+# (scripts/slope_low_friction.py, docs/slope.md).
 MU0 = 0.8
+SCALE = 2.0
+WIDTH, HEIGHT, SLOPE_H = 1.0 * SCALE, 0.3 * SCALE, 0.25 * SCALE
 PSD = {"type": "uniform", "rmin": 0.010, "rmax": 0.015}
 MATERIAL = {"name": "rock", "density": 2650.0, "kn": 1e6, "friction": MU0, "damping_ratio": 0.3}
 FOS_TH = C.Thresholds(window_steps=3000)
@@ -76,8 +82,8 @@ FOS_TH = C.Thresholds(window_steps=3000)
 
 @pytest.fixture(scope="module")
 def fos_fill(arch):
-    spec = FillSpec(width=1.0, height=0.3, psd=psd_from_spec(PSD), material=dict(MATERIAL),
-                    porosity=0.18, settle_steps=3000, relax_steps=100, arch=arch, runout=0.3)
+    spec = FillSpec(width=WIDTH, height=HEIGHT, psd=psd_from_spec(PSD), material=dict(MATERIAL),
+                    porosity=0.18, settle_steps=3000, relax_steps=100, arch=arch, runout=HEIGHT)
     f = build_fill(spec)
     f.saved = f.save()
     yield f
@@ -106,30 +112,31 @@ def test_the_table_was_measured_on_this_fill(fos_fill):
     assert abs(n_fill - c["porosity_inner"]) < 0.01
 
 
-@pytest.mark.slow   # strength reduction: up to a dozen trials of 16,000 steps, minutes
-@pytest.mark.parametrize("beta", [15.0, pytest.param(20.0, marks=pytest.mark.xfail(
-    strict=True, reason="measured: this fill's 20 deg slope stands to F = 1.7 (contact friction "
-                        "0.027, table phi 15 deg), bulk FoS 1.725 against tan(24.2)/tan(20) = "
-                        "1.24 (+40 %); the case's fill (seed 4) gives -5 % at 20 deg and -24 % at "
-                        "15 deg: the FoS of these small slopes depends on the packing "
-                        "(docs/slope.md)"))])
+@pytest.mark.slow   # strength reduction of a 1,000-disk slope: 3-4 minutes an angle here
+@pytest.mark.parametrize("beta", [pytest.param(15.0, marks=pytest.mark.xfail(
+    strict=True, reason="measured: this fill's 15 deg slope fails at F = 1.3 (contact friction "
+                        "0.14, table phi 19.1 deg), as the 20 deg one does: bulk FoS 1.275 against "
+                        "tan(24.2)/tan(15) = 1.68 (-24 %) (docs/slope.md)")), 20.0])
 def test_bulk_strength_reduction_fos_is_tan_phi_over_tan_beta(fos_fill, beta):
     # Expected: FoS = tan(phi) / tan(beta), the dry cohesionless infinite slope; phi is the
     # peak bulk friction angle of the fill's material at mu = 0.8, measured by the biaxial
     # tests of the table (scripts/measure_phi_table.py: same disks, porosity 0.18, at the
-    # fill's mid-height stress).  The slope is 0.25 m high, its toe at the fill's front.
+    # fill's mid-height stress).  The slope is 0.5 m high, its toe at the fill's front.
     table = _table()
     phi = float(table.phi_deg(MU0))
     fill = fos_fill
     fill.restore(fill.saved)
-    fill.carve(slope_profile(0.25, beta, crest_x=1.0 - 0.25 / np.tan(np.radians(beta))),
+    fill.carve(slope_profile(SLOPE_H, beta, crest_x=WIDTH - SLOPE_H / np.tan(np.radians(beta))),
                settle_steps=1000)
     res = judge(fill, FOS_TH, max_steps=30000, check_every=500, release=fill.release())
     assert res.verdict == "stable"
     # every trial from the released slope (restart): trials continued from each other let
     # the face ravel a little at each reduction and flatten, so a slope stood to F = 1.65 at
     # 20 deg and failed at 1.35 at 15 deg
-    fos = strength_reduction(fill, FOS_TH, step=0.1, max_factor=3.0, refine=1, trial_steps=16000,
+    # a trial stops once stable (after the 3,000-step window) or failed; one still moving
+    # at its end ("unstable") counts as failure, so it runs long enough for this slope to
+    # settle after the reduction (at 16,000 steps the 15 deg slope was unstable at F = 1.2)
+    fos = strength_reduction(fill, FOS_TH, step=0.1, max_factor=3.0, refine=1, trial_steps=40000,
                              mode="bulk", table=table, restart=True)
     expected = infinite_slope_fos(phi, beta)
     print(f"[verify] bulk strength reduction at {beta:g} deg: FoS {fos['fos']:.3f} in "
