@@ -60,8 +60,8 @@ smoke:                       # --smoke: about 300 disks, one cycle of each frequ
   fill.runout: 0.3
   fill.back_runout: 0.3
   # twice the default step (0.4 of sqrt(m/kn), PFC's usual margin): the one cycle at
-  # 0.3 Hz is 8,600 steps instead of 17,000; the peaks and permanent displacements
-  # stay those of 0.2 within the run-to-run scatter (docs/seismic.md); the step
+  # 0.3 Hz is 8,600 steps instead of 17,000; the peaks differ from those at 0.2 by
+  # 2-13 %, the permanent displacements by 10-18 % (docs/seismic.md); the step
   # counts below are halved with it (the same simulated times)
   fill.dt_safety: 0.4
   fill.settle_steps: 1000
