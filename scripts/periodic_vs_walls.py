@@ -7,7 +7,8 @@ where the walls' boundary layer matters less than in the test.
 tests/physics/test_lab_periodic_vs_walls.py runs 400 disks (slow-marked) and says
 why the two should agree; this script runs the same set-up (r = 0.8-1.2 mm,
 kn = ks = 5e7 N/m per metre, mu = 0.5, dense recipe to porosity 0.2, sigma3 =
-100 kPa, I = 1e-3, a box twice as high as wide) with ``--n`` disks, and writes
+100 kPa, I = 2.5e-4, a box twice as high as wide, the cell's shear stress held at
+zero; ``--fixed-shear``: the cell keeps its shape) with ``--n`` disks, and writes
 OUT/periodic_vs_walls.json (porosity, CN, peak friction angle, strain at the
 peak, steps, servo deviation of each) and OUT/periodic_vs_walls.png (the
 mobilised friction angle against the axial strain, the peaks marked).
@@ -27,7 +28,9 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=1600, help="disks (default 1600)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--sigma3", type=float, default=100e3, help="confining stress [Pa]")
-    ap.add_argument("--inertial-number", type=float, default=1e-3)
+    ap.add_argument("--inertial-number", type=float, default=2.5e-4)
+    ap.add_argument("--fixed-shear", action="store_true",
+                    help="the cell keeps its rectangular shape (no shear-stress servo)")
     ap.add_argument("--porosity", type=float, default=0.2, help="densification target")
     ap.add_argument("--max-strain", type=float, default=0.1)
     ap.add_argument("--post-peak-strain", type=float, default=0.02)
@@ -45,7 +48,7 @@ def main(argv=None):
     out = compare_with_walls(psd, (width, 2.0 * width), args.porosity, args.seed, material,
                              args.sigma3, inertial_number=args.inertial_number,
                              max_strain=args.max_strain, post_peak_strain=args.post_peak_strain,
-                             arch=args.arch)
+                             free_shear=not args.fixed_shear, arch=args.arch)
     seconds = time.time() - start
     args.out.mkdir(parents=True, exist_ok=True)
     curves = {f"{tag} ({out[tag]['n']} disks)": {"eps1": out[tag]["curve"]["eps1"],

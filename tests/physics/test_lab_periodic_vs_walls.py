@@ -9,30 +9,28 @@ grown frictionless to porosity 0.2 once between four frictionless lines and
 once in a periodic cell of the box's size; both are consolidated to
 sigma3 = 100 kPa (frictionless, then with mu = 0.5: the dense recipe) until in
 equilibrium (unbalanced force ratio below 1 %), and both are sheared along y at
-the strain rate of an inertial number of 1e-3 until 2 % of axial strain past
+the strain rate of an inertial number of 2.5e-4 until 2 % of axial strain past
 the peak.  The walled test damps the velocity relative to its walls' affine
-field, as the cell damps relative to its own (tidem.lab.biaxial).
+field, as the cell damps relative to its own (tidem.lab.biaxial); the cell's
+shear stress is servoed to zero, as the frictionless walls hold the walled
+sample's (free_shear).
 
 Expected (issue 3):
-* the servos hold sigma3 within 0.5 % while shearing (seed 003 §2.3); the
-  walls' at every check (50 steps).  The cell's is reported at every servo
-  update (5 steps): mean below 0.5 %, its largest single value within 1 %
-  (measured 0.61 % for seed 1: above the 0.5 % the issue asks, see
-  docs/lab/periodic.md);
+* the servos hold sigma3 within 0.5 % while shearing (seed 003 §2.3): the
+  walls' at every check (50 steps), the cell's at every servo update (5
+  steps).  Measured: walls 0.19 / 0.16 % at most (seeds 1 / 2), cell 0.17 /
+  0.15 %;
 * the walls' stresses and the Love-Weber stress of the walled sample agree
   within 2 % up to the peak (static equilibrium: the average stress of the
-  particles is the stress their boundary applies), at the history rows with
-  I < 1e-3.  Measured 1.0 % (seed 1) and 3.3 % (seed 2): seed 2 misses it, an
-  expected failure too; each must stay below 4 %, which the drag of damping on
-  the absolute velocity broke before the walled test damped relative to its
-  walls' field (seed 1: the platens 4.6 % above, the side lines 5.1 % below);
+  particles, wall contacts included, over the walls' box is the stress their
+  boundary applies), at the history rows with I < 1e-3.  Measured 0.28 %
+  (seed 1) and 1.04 % (seed 2);
 * the walled and the periodic peak friction angles agree within 2 degrees.
-  They do not, once the defects that made them agree are gone (a particle
-  wrapped across a face kept its velocity; damping dragged the walled sample):
-  the cell is the stronger, measured -4.25 deg (seed 1) and -2.10 deg (seed 2),
-  mean -3.18, so that test is an expected failure (strict: it fails the run if it passes,
-  so the docs are brought up to date).  Why, with the evidence, in
-  docs/lab/periodic.md "Walls against a periodic cell".
+  They do not: the cell is the stronger, measured -3.16 deg (seed 1) and
+  -0.80 deg (seed 2), mean -1.98; seed 1 misses the 3 degrees allowed to one
+  sample, so that test is an expected failure (strict: it fails the run if it
+  passes, so the docs are brought up to date).  What was measured to explain
+  it, in docs/lab/periodic.md "Walls against a periodic cell".
 
 Run with -s to see the measured values; scripts/periodic_vs_walls.py runs it at a
 larger size.
@@ -49,6 +47,10 @@ SIGMA3 = 100e3
 MATERIAL = {"name": "sand", "density": 2650.0, "kn": 5e7, "ks": 5e7, "friction": 0.5}
 POROSITY = 0.2
 SEEDS = (1, 2)
+# well inside the quasi-static regime (I < 1e-3): at I = 1e-3 the walled sample's
+# inertia alone put its walls 4.5 % off the Love-Weber stress at single history
+# rows (seed 1, rows every 250 steps), 1.2 % at 2.5e-4 (docs/lab/periodic.md)
+INERTIAL_NUMBER = 2.5e-4
 
 
 @pytest.fixture(scope="module")
@@ -62,14 +64,16 @@ def runs():
     out = {}
     for seed in SEEDS:
         r = compare_with_walls(psd, size, POROSITY, seed=seed, material=MATERIAL, sigma3=SIGMA3,
-                               inertial_number=1e-3, max_strain=0.1, post_peak_strain=0.02)
+                               inertial_number=INERTIAL_NUMBER, max_strain=0.1,
+                               post_peak_strain=0.02)
         for tag in ("walls", "periodic"):
             m = r[tag]
+            extra = {"cell_shear_max": m["cell_shear_max"]} if tag == "periodic" else {}
             report(f"periodic vs walls seed {seed}: {tag}", n=m["n"], porosity=m["porosity"],
                    CN=m["CN"], phi_peak=m["phi_peak_deg"], eps1_at_peak=m["eps1_at_peak"],
                    phi_peak_window=m["phi_peak_window_deg"], steps=m["steps"],
                    sigma3_dev_mean=m["sigma3_deviation_mean"],
-                   sigma3_dev_max=m["sigma3_deviation_max"])
+                   sigma3_dev_max=m["sigma3_deviation_max"], **extra)
         report(f"periodic vs walls seed {seed}", difference_deg=r["difference_deg"],
                difference_window_deg=r["difference_window_deg"],
                love_weber_error_to_peak=r["walls"]["love_weber_error_max_to_peak"])
@@ -91,22 +95,16 @@ def test_servos_hold_sigma3(runs):
     for r in runs.values():
         wl, pc = r["walls"], r["periodic"]
         assert wl["sigma3_deviation_mean"] < 0.005 and wl["sigma3_deviation_max"] < 0.005
-        assert pc["sigma3_deviation_mean"] < 0.005 and pc["sigma3_deviation_max"] < 0.01
+        assert pc["sigma3_deviation_mean"] < 0.005 and pc["sigma3_deviation_max"] < 0.005
 
 
-def test_walled_wall_stresses_near_love_weber(runs):
-    for r in runs.values():
-        assert r["walls"]["love_weber_error_max_to_peak"] < 0.04
-
-
-@pytest.mark.xfail(strict=True, reason="measured 1.0 and 3.3 % (docs/lab/periodic.md)")
 def test_walled_wall_stresses_match_love_weber_within_2_percent(runs):
     for r in runs.values():
         assert r["walls"]["love_weber_error_max_to_peak"] < 0.02
 
 
-@pytest.mark.xfail(strict=True, reason="the cell is 3-5 deg stronger once the wrap and damping "
-                                       "defects are fixed (docs/lab/periodic.md)")
+@pytest.mark.xfail(strict=True, reason="the cell is the stronger: -3.16 and -0.80 deg, seed 1 "
+                                       "beyond 3 deg (docs/lab/periodic.md)")
 def test_periodic_and_walled_peak_friction_agree(runs):
     differences = [r["difference_deg"] for r in runs.values()]
     mean = sum(differences) / len(differences)

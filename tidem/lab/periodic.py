@@ -56,13 +56,17 @@ class PeriodicCellTest:
     ``stress_tolerance`` of it and the packing is in equilibrium (mean unbalanced
     force over mean contact force below ``unbalanced_tolerance``);
     ``shear(axial_strain)``: the ``axis`` shortens at ``axial_strain_rate`` (true
-    strain rate) while the other axes keep ``confining``.
+    strain rate) while the other axes keep ``confining``; with ``free_shear`` the
+    cell also shears (simple shear ``L[a, b]``, a < b) to hold every shear stress
+    at zero, as frictionless walls do (YADE's ``Peri3dController`` with the shear
+    stresses prescribed), instead of keeping its rectangular shape.
 
     ``history`` gets a record every ``record_every`` steps: phase, step, time,
     axial and volumetric strain (logarithmic, from the start of the phase),
     sigma (the diagonal), sigma1 (axial), sigma3 (mean lateral), p, q = sigma1 -
     sigma3, stress ratio q / p, mobilised friction (sigma1 - sigma3)/(sigma1 +
-    sigma3), coordination number, unbalanced force ratio, cell size.
+    sigma3), shear_stress (the largest |sigma_ab|, a < b), coordination number,
+    unbalanced force ratio, cell size, cell_shear (the largest |H_ab| / H_bb).
     """
 
     def __init__(self, world, confining: float, axial_strain_rate: float = 0.01,
@@ -70,7 +74,8 @@ class PeriodicCellTest:
                  max_strain_rate: float | None = None, servo_every: int = 50,
                  response_servos: float = 10.0, stress_tolerance: float = 0.005,
                  unbalanced_tolerance: float = UNBALANCED_TOLERANCE, record_every: int | None = None,
-                 feed_forward_updates: int | None = FEED_FORWARD_UPDATES, ramp_steps: int = 0):
+                 feed_forward_updates: int | None = FEED_FORWARD_UPDATES, ramp_steps: int = 0,
+                 free_shear: bool = False):
         if not (world.any_periodic and all(world.periodic)):
             raise ValueError("PeriodicCellTest: the world must be periodic along every axis "
                              "(World(periodic=True))")
@@ -102,8 +107,11 @@ class PeriodicCellTest:
         self.record_every = int(record_every or 10 * self.servo_every)
         self.feed_forward_updates = feed_forward_updates
         self.ramp_steps = int(ramp_steps)
+        self.free_shear = bool(free_shear)
+        # the shear components a < b the shear phase servos to zero stress with free_shear
+        self._pairs = [(a, b) for a in range(self.dim) for b in range(a + 1, self.dim)]
         self._phase_start = 0
-        self._feed = np.zeros(self.dim)     # feed-forward strain rate per axis (shear only)
+        self._feed = np.zeros((self.dim, self.dim))  # feed-forward velocity gradient (shear only)
         self.phase = "compress"
         self.history: list[dict] = []
         self._origin = None                 # cell size at the start of the phase
@@ -122,7 +130,9 @@ class PeriodicCellTest:
         sigma = np.einsum("ca,cb->ab", f, l) / vol          # Love-Weber, as World.stress
         fn = np.einsum("ca,ca->c", f, n)
         k = np.where(c["overlap"] > 0, fn / np.maximum(c["overlap"], 1e-300), 0.0)
-        stiff = (k[:, None] * (n * l) ** 2).sum(axis=0) / vol
+        # K_ab = (1/V) sum_c k_c (n_a l_b)^2: d sigma_ab / d L_ab dt of the normal springs
+        # (the diagonal: the axes' stiffness; a < b: the simple shear L_ab's, l || n)
+        stiff = np.einsum("c,ca,cb->ab", k, n ** 2, l ** 2) / vol
         ratio = unbalanced_force_ratio(c, w.n, self.dim) if unbalanced else np.nan
         return {"sigma": sigma, "stiffness": stiff, "coordination": 2.0 * len(f) / max(1, w.n),
                 "unbalanced": float(ratio)}
@@ -137,16 +147,19 @@ class PeriodicCellTest:
         rho = w.masses.sum() / solid_volume(r, self.dim)
         return self.inertial_number / (2.0 * r.mean()) * np.sqrt(self.confining / rho)
 
-    def _servo_rate(self, d: int, m: dict) -> float:
+    def _servo_rate(self, d: int, m: dict, e: int | None = None) -> float:
+        """The rate of L[d, e] (e = d: the axis's strain rate) that brings sigma[d, e]
+        to its target: the confining stress on the axes, zero on a shear component."""
+        e = d if e is None else e
         cap = self._cap
-        err = m["sigma"][d, d] - self.confining
+        err = m["sigma"][d, e] - (self.confining if d == e else 0.0)
         response = self.response_servos * self.servo_every * self.w.dt
-        k = m["stiffness"][d]
+        k = m["stiffness"][d, e]
         rate = err / (k * response) if k > 0 else np.sign(err) * cap
         if self.phase != "shear" or self.feed_forward_updates is None:
             return float(np.clip(rate, -cap, cap))
-        rate = float(np.clip(self._feed[d] + rate, -cap, cap))
-        self._feed[d] += (rate - self._feed[d]) / self.feed_forward_updates
+        rate = float(np.clip(self._feed[d, e] + rate, -cap, cap))
+        self._feed[d, e] += (rate - self._feed[d, e]) / self.feed_forward_updates
         return rate
 
     # ------------------------------------------------------------------ protocol
@@ -180,7 +193,7 @@ class PeriodicCellTest:
     def _enter(self, phase: str):
         self.phase = phase
         self._cap = self.max_strain_rate()
-        self._feed = np.zeros(self.dim)
+        self._feed = np.zeros((self.dim, self.dim))
         self._origin = self.w.cell_size()
         self._phase_start = self.w.step_count
         self._last_record = None
@@ -199,8 +212,13 @@ class PeriodicCellTest:
                                 float(s[self.lateral].mean())))
         if strain >= self._target_strain or self._past_peak(m, strain):
             return None
-        rates = [self._servo_rate(d, m) for d in range(self.dim)]
-        rates[self.axis] = -self.axial_rate * self._ramp()
+        rates = np.diag([self._servo_rate(d, m) for d in range(self.dim)])
+        rates[self.axis, self.axis] = -self.axial_rate * self._ramp()
+        if self.free_shear:
+            # zero shear stress, as the frictionless walls of the walled test: the
+            # cell shears (simple shear L[a, b], a < b: H stays upper triangular)
+            for a, b in self._pairs:
+                rates[a, b] = self._servo_rate(a, m, b)
         return rates
 
     def _ramp(self) -> float:
@@ -235,7 +253,8 @@ class PeriodicCellTest:
                 return True
             if w.step_count >= end:
                 return False
-            w.set_cell_strain_rate(rates)
+            rates = np.asarray(rates, float)
+            w.set_cell_velocity_gradient(rates if rates.ndim == 2 else np.diag(rates))
             w.run(steps=self.servo_every)
 
     # ------------------------------------------------------------------ records
@@ -265,8 +284,14 @@ class PeriodicCellTest:
             "volumetric_strain": ev, "sigma": s, "sigma1": s1, "sigma3": s3, "p": p,
             "q": s1 - s3, "stress_ratio": (s1 - s3) / p if p > 0 else np.nan,
             "mobilised_friction": (s1 - s3) / (s1 + s3) if s1 + s3 > 0 else np.nan,
+            "shear_stress": float(max((abs(m["sigma"][a, b]) for a, b in self._pairs), default=0.0)),
             "coordination": m["coordination"], "unbalanced": m["unbalanced"],
-            "cell_size": w.cell_size()})
+            "cell_size": w.cell_size(), "cell_shear": self._cell_shear()})
+
+    def _cell_shear(self) -> float:
+        """Largest shear of the cell now: |H[a, b]| / H[b, b], a < b (zero unless free_shear)."""
+        h = self.w.cell_matrix()
+        return float(max((abs(h[a, b]) / h[b, b] for a, b in self._pairs), default=0.0))
 
     def peak_friction_angle(self) -> float:
         """Peak mobilised friction angle of the last shear [deg]:
@@ -366,7 +391,8 @@ def prepare_periodic(test: PeriodicCellTest, material: str | None = None, recipe
 def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, sigma3: float,
                        inertial_number: float = 1e-3, max_strain: float = 0.1,
                        post_peak_strain: float | None = 0.02,
-                       lateral_rate_cap: float | None = None, arch: str | None = None) -> dict:
+                       lateral_rate_cap: float | None = None, free_shear: bool = True,
+                       arch: str | None = None) -> dict:
     """The same sample sheared in walls and in a periodic cell; their peak
     friction angles.
 
@@ -386,6 +412,10 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     relative to its own (``AxialCompression``).  The peak friction angle is
     asin((sigma1 - sigma3) / (sigma1 + sigma3)) at the largest stress ratio: wall
     stresses (seed 001 eq. 4-5) in walls, the Love-Weber stress in the cell.
+    With ``free_shear`` (the default) the cell's shear stress is servoed to zero
+    while it shears, as the walled sample's frictionless walls hold it (their
+    tractions are normal: its mean shear stress is zero); without, the cell keeps
+    its shape and carries what shear stress the packing develops.
 
     Returns ``{"walls": {...}, "periodic": {...}, "difference_deg": phi_walls - phi_periodic,
     "difference_window_deg"}``, each with n (particles), porosity, CN after
@@ -433,7 +463,7 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
     wp = periodic_sample(psd, size, porosity, np.random.default_rng(seed), material, arch=arch)
     cell = PeriodicCellTest(wp, confining=sigma3, axial_strain_rate=rate,
                             max_strain_rate=lateral_rate_cap * rate, ramp_steps=500,
-                            record_every=100, **QUICK_SERVO)
+                            record_every=100, free_shear=free_shear, **QUICK_SERVO)
     prepared = prepare_periodic(cell)
     start = wp.step_count
     cell.shear(max_strain, post_peak_strain=post_peak_strain)
@@ -444,6 +474,7 @@ def compare_with_walls(psd, size, porosity: float, seed: int, material: dict, si
                 "phi_peak_deg": cell.peak_friction_angle(), "eps1_at_peak": cell.peak_strain,
                 "steps": wp.step_count - start, "converged": prepared["converged"],
                 "sigma3_deviation_mean": deviation[0], "sigma3_deviation_max": deviation[1],
+                "cell_shear_max": float(h["cell_shear"].max()),
                 **_window_peak(log[:, 1], (log[:, 2] - log[:, 3]) / (log[:, 2] + log[:, 3])),
                 "curve": {"eps1": h["axial_strain"],
                           "phi_deg": np.degrees(np.arcsin(h["mobilised_friction"]))}}
