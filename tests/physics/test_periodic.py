@@ -451,10 +451,16 @@ def servo(request):
         m = test.measure()
         hold.append((np.diag(w.stress()), m["unbalanced"]))
     t_shear = w.time
+    before = w.state()
     sheared = test.shear(axial_strain=0.01, max_steps=40_000)
     out = dict(dim=dim, sigma0=sigma0, converged=converged, compressed=compressed, hold=hold,
                sheared=sheared, shear=test.history_arrays("shear"), t_shear=t_shear,
                rate=test.axial_rate, steps=w.step_count)
+    # the same shear from the same state with the shear stresses servoed to zero
+    w.load_state(before)
+    free = PeriodicCellTest(w, confining=sigma0, axial_strain_rate=0.05, free_shear=True)
+    out.update(free_sheared=free.shear(axial_strain=0.01, max_steps=40_000),
+               free=free.history_arrays("shear"))
     w.destroy()
     return out
 
@@ -491,6 +497,32 @@ def test_triaxial_shear_holds_lateral_stress(servo):
     for key in ("axial_strain", "volumetric_strain", "sigma1", "sigma3", "q", "stress_ratio",
                 "coordination"):
         assert np.all(np.isfinite(h[key]))
+
+
+def test_free_shear_holds_zero_shear_stress(servo):
+    # free_shear servos each shear stress sigma_ab (a < b) to zero through the
+    # cell's simple shear L_ab, as frictionless walls hold it.  The compressed
+    # packing starts the shear with the shear stress its compression left (2D:
+    # 4.2 % of the confining stress), which the rectangular cell keeps (L_ab = 0:
+    # the contrast) and the free cell removes: expected |sigma_ab| within the 1 %
+    # of the confining stress the axes' servo holds over the second half of the
+    # shear, once the servo's response time (500 steps) has passed.  Measured:
+    # 2D fixed 4.3 %, free 0.47 % (the cell sheared by 1.2 %); 3D 2.0 % and 0.21 %
+    # (0.46 %).
+    s0 = servo["sigma0"]
+    fixed, free = servo["shear"], servo["free"]
+    half = len(free["shear_stress"]) // 2
+    report(f"periodic free shear dim={servo['dim']}",
+           shear_stress_fixed=fixed["shear_stress"].max() / s0,
+           shear_stress_free_first=free["shear_stress"][0] / s0,
+           shear_stress_free_second_half=free["shear_stress"][half:].max() / s0,
+           cell_shear=free["cell_shear"].max(), sigma3_err=np.abs(free["sigma3"] / s0 - 1.0).max())
+    assert servo["free_sheared"]
+    assert np.all(fixed["cell_shear"] == 0.0)
+    assert free["shear_stress"][half:].max() < 1e-2 * s0
+    assert free["shear_stress"][half:].max() < 0.5 * fixed["shear_stress"][half:].max()
+    assert np.abs(free["sigma3"] / s0 - 1.0).max() < 1e-2
+    assert free["q"][-1] > 0.05 * s0
 
 
 # ------------------------------------------------------------------ input checks
