@@ -277,3 +277,92 @@ def test_a_missing_cluster_library_is_one_line(monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)       # import ray fails
     with pytest.raises(ExecutorUnavailable, match=r"the ray executor needs ray: pip install 'tidem\[ray\]'"):
         make_executor("ray")
+
+
+# -- replicates: the mean over several packings -------------------------------------
+@dataclass
+class Packings(ClosedFormBiaxial):
+    """The closed-form test with a packing: its scatter is drawn from the parameters
+    and the seed, as a DEM sample's changes with its packing (tidem.calibrate.synthetic)."""
+
+    replicates: int = 4
+
+    def replicate_points(self, values):
+        from tidem.calibrate.simulator import LabSimulator
+
+        return LabSimulator.replicate_points(self, values)
+
+    def combine(self, results):
+        from tidem.calibrate.simulator import mean_result
+
+        return mean_result(results)
+
+    def simulate(self, values):
+        return ClosedFormBiaxial.__call__(self, values)
+
+    @property
+    def case(self):              # what replicate_points reads: the case's packing seed
+        return {"seed": 1}
+
+
+def test_replicates_run_as_separate_cached_jobs_and_average(tmp_path):
+    from tidem.calibrate.calibration import simulate_points
+
+    sim = Packings(noise=0.02, replicates=4)
+    points = [TRUTH, dict(TRUTH, mu=0.55)]
+    cache = PointCache(tmp_path)
+    results = simulate_points(sim, points, SerialExecutor(), cache, progress=False)
+    # 2 points x 4 packings (seeds 1, 2, 3, 4; seed 1 is the case's, left out of the key)
+    assert sim.calls == 8 and len(cache) == 8
+    assert [p.get("seed") for p in sim.replicate_points(TRUTH)] == [None, 2, 3, 4]
+    single = [Packings(noise=0.02)(p) for p in sim.replicate_points(TRUTH)]
+    np.testing.assert_allclose(results[0]["curves"][1]["q"],
+                               np.mean([r["curves"][1]["q"] for r in single], axis=0), rtol=1e-12)
+    again = Packings(noise=0.02, replicates=4)
+    simulate_points(again, points, SerialExecutor(), PointCache(tmp_path), progress=False)
+    assert again.calls == 0                       # every replicate came from the cache
+
+
+def test_the_mean_of_k_packings_scatters_about_one_over_sqrt_k():
+    # Independent scatter of relative size s on each replicate: the mean of K has
+    # s / sqrt(K) (the variance of a mean).  With s = 2 % the deviation of q from the
+    # curve without scatter falls by about 4 from K = 1 to K = 16; the bounds (2.5x to 6x)
+    # allow the sampling error of 11 parameter sets x 40 strains.
+    def deviation(k):
+        sim, d = Packings(noise=0.02, replicates=k), []
+        for mu in np.linspace(0.45, 0.55, 11):
+            values = dict(TRUTH, mu=mu)
+            mean = sim.combine([ClosedFormBiaxial(noise=0.02)(p) for p in sim.replicate_points(values)])
+            clean = ClosedFormBiaxial()(values)["curves"][0]["q"]
+            d.append(np.std(np.array(mean["curves"][0]["q"][1:]) / np.array(clean[1:]) - 1.0))
+        return float(np.mean(d))
+
+    assert 2.5 < deviation(1) / deviation(16) < 6.0
+
+
+def test_the_seed_of_a_replicate_makes_its_own_packing():
+    from tidem.calibrate.calibration import resolve_calibrate_case
+    from tidem.calibrate.simulator import LabSimulator, _preparation_case, apply_parameters
+    from tidem.io.calibrate_schema import load_calibrate_case
+
+    lab = load_calibrate_case(resolve_calibrate_case("calibrate_biaxial_2d"))["lab"]
+    point = dict(TRUTH, seed=3.0)
+    assert apply_parameters(lab, point)["seed"] == 3                  # an int, as the schema wants
+    assert _preparation_case(lab, point)["seed"] == 3                 # the sample is made from it
+    assert _preparation_case(lab, TRUTH)["seed"] == lab["seed"]
+    assert len(LabSimulator(lab, replicates=3).replicate_points(TRUTH)) == 3
+    with pytest.raises(ValueError, match="replicates must be >= 1"):
+        LabSimulator(lab, replicates=0)
+
+
+def test_replicates_are_validated_in_the_calibrate_case():
+    from tidem.calibrate.calibration import resolve_calibrate_case
+    from tidem.io import CaseError
+    from tidem.io.calibrate_schema import load_calibrate_case
+
+    path = resolve_calibrate_case("calibrate_biaxial_2d")
+    assert load_calibrate_case(path, ["replicates=3"])["replicates"] == 3
+    with pytest.raises(CaseError, match="replicates"):
+        load_calibrate_case(path, ["replicates=0"])
+    with pytest.raises(CaseError, match="need simulator: lab"):
+        load_calibrate_case(path, ["replicates=2", "simulator=closed_form"])

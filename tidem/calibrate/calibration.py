@@ -44,7 +44,7 @@ from .objective import LoadSteps
 from .optimise import finite_difference_points, lm_step, minimise, uncertainty
 from .surface import QuadraticSurface, n_terms
 
-__all__ = ["Parameter", "Method", "Calibration", "calibrate_curves", "surface_objective",
+__all__ = ["Parameter", "Method", "Calibration", "calibrate_curves", "surface_objective", "simulate_points",
            "prepare_lab_case", "run_calibration", "resolve_calibrate_case", "builtin_calibrate_cases"]
 
 
@@ -122,19 +122,42 @@ class Calibration:
                 "simulations": int(self.simulations), "passes": self.passes}
 
 
+def simulation_key(sim) -> str:
+    """What identifies ``sim``'s simulations apart from the parameters (the cache's key)."""
+    return sim.key() if hasattr(sim, "key") else getattr(sim, "__name__", "simulation")
+
+
+def simulate_points(sim, points: list[dict], executor, cache=None, progress=True, desc="design points",
+                    log=None) -> list:
+    """The results of ``sim`` at ``points``, in order, through the executor and the
+    cache.  A simulator with replicates (:meth:`.simulator.LabSimulator.replicate_points`)
+    has each replicate run as a job of its own (``sim.simulate``) and cached apart;
+    a point's result is their mean (``sim.combine``)."""
+    expand = getattr(sim, "replicate_points", None)
+    groups = [expand(p) for p in points] if expand is not None else [[p] for p in points]
+    jobs = [job for group in groups for job in group]
+    run = sim.simulate if expand is not None else sim          # one packing a job
+    done = run_batch(executor, run, jobs, cache, simulation_key(sim), progress=progress, desc=desc, log=log)
+    if expand is None:
+        return done
+    results, k = [], 0
+    for group in groups:
+        results.append(sim.combine(done[k:k + len(group)]))
+        k += len(group)
+    return results
+
+
 class _Runner:
     """Runs points through the executor and the cache; counts distinct points."""
 
     def __init__(self, sim, names, executor, cache, log, progress):
         self.sim, self.names, self.executor, self.cache = sim, names, executor, cache
         self.log, self.progress = log, progress
-        self.key = sim.key() if hasattr(sim, "key") else getattr(sim, "__name__", "simulation")
         self.seen: dict = {}
 
     def __call__(self, X: np.ndarray, desc: str) -> list:
         points = [dict(zip(self.names, map(float, x))) for x in np.atleast_2d(X)]
-        results = run_batch(self.executor, self.sim, points, self.cache, self.key,
-                            progress=self.progress, desc=desc, log=self.log)
+        results = simulate_points(self.sim, points, self.executor, self.cache, self.progress, desc, self.log)
         for p, r in zip(points, results):
             self.seen[tuple(p.values())] = r
         return results
@@ -324,7 +347,7 @@ def _simulator_factory(case: dict, lab: dict):
     if case["simulator"] == "closed_form":
         return lambda pressures: ClosedFormBiaxial(tuple(pressures or lab["test"]["sigma3"]),
                                                    max_strain=lab["test"]["max_strain"])
-    return lambda pressures: LabSimulator(lab, pressures=pressures)
+    return lambda pressures: LabSimulator(lab, pressures=pressures, replicates=case["replicates"])
 
 
 def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True) -> dict:
@@ -377,6 +400,8 @@ def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True)
                "calibrations": [dict(cal.as_dict(), pressures=steps.pressures) for steps, cal in results],
                "pressure_laws": dependence,
                "simulations": sum(cal.simulations for _, cal in results),
+               "replicates": case["replicates"],
+               "lab_runs": case["replicates"] * sum(cal.simulations for _, cal in results),
                "executor": executor.name, "wall_seconds": round(time.perf_counter() - t0, 2)}
     summary = jsonable(summary)
     from ..io import atomic_write_text

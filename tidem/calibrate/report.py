@@ -57,7 +57,10 @@ def write_report(out_dir, case: dict, curves, results, summary: dict) -> Path:
     lines = [f"# Calibration: {case['name']}", "",
              f"Method **{summary['method']}** ({summary['design']} design), pressure dependence "
              f"{summary['pressure_dependence']}; {summary['simulations']} simulations on the "
-             f"{summary['executor']} executor in {summary['wall_seconds']:.0f} s.", "",
+             f"{summary['executor']} executor in {summary['wall_seconds']:.0f} s"
+             + (f", each the mean of {summary['replicates']} packings (seeds {case['lab']['seed']} to "
+                f"{case['lab']['seed'] + summary['replicates'] - 1}; {summary['lab_runs']} lab runs)"
+                if summary.get("replicates", 1) > 1 else "") + ".", "",
              f"Data: `{Path(case['data']['file']).name}`, "
              + ", ".join(c.label() for c in curves)
              + f"; {case['data']['load_steps']} load steps per curve, targets {', '.join(case['data']['targets'])}.",

@@ -19,6 +19,19 @@ the ratio is not calibrated, so kn alone keeps the case's ratio).  Any other nam
 is a key path of the case (``materials[0].friction``, ``specimen.porosity``), so
 keys the lab cases gain (bond strengths, Weibull sigma0) can be calibrated as
 they appear.
+
+Replicates
+----------
+A sample of a few hundred grains answers a change of its parameters with a
+change of its curves that is partly chaotic (docs/calibration.md, "On the
+DEM"): a different packing would answer differently.  With ``replicates = K``
+a parameter set is simulated on K packings, the case's seed and the K - 1 next
+ones (``seed`` is the lab case's packing seed, a key like any other), and the
+result is the mean of their curves; the scatter of the mean falls as 1/sqrt(K)
+while the data, made the same way at the truth, still give J = 0 there.  Each
+replicate is its own point (:meth:`LabSimulator.replicate_points`), so an
+executor runs them in parallel (:meth:`LabSimulator.simulate`, one packing) and
+the cache stores each one; :meth:`LabSimulator.combine` makes their mean.
 """
 
 from __future__ import annotations
@@ -31,11 +44,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["LabSimulator", "MATERIAL_KEYS", "ALIASES", "apply_parameters", "case_key"]
+__all__ = ["LabSimulator", "MATERIAL_KEYS", "ALIASES", "SEED", "apply_parameters", "case_key", "mean_result"]
 
 MATERIAL_KEYS = ("kn", "ks", "friction", "rolling_friction", "rolling_stiffness", "modulus")
 ALIASES = {"mu": "friction", "E": "modulus", "E_star": "modulus"}
 RATIO = "ks_kn"
+SEED = "seed"            # the lab case's packing seed: what tells replicates apart
 
 
 def _material_index(case: dict) -> int:
@@ -62,6 +76,8 @@ def apply_parameters(case: dict, values: dict) -> dict:
             continue
         if key in MATERIAL_KEYS:
             material[key] = float(value)
+        elif key == SEED:
+            out[SEED] = int(value)
         else:
             set_by_path(out, key, float(value), origin="calibration parameter")
     if RATIO in values:
@@ -82,7 +98,8 @@ def case_key(case: dict) -> str:
 class LabSimulator:
     """Runs the lab ``case`` (a resolved compression case: biaxial, triaxial,
     triaxial_cube) for a parameter set; ``pressures`` limits the confining
-    pressures run (default: the case's ``test.sigma3``).
+    pressures run (default: the case's ``test.sigma3``); ``replicates`` is the
+    number of packings whose mean curves a parameter set gives (see above).
 
     >>> sim = LabSimulator(case)
     >>> result = sim({"kn": 5e7, "ks_kn": 0.5, "mu": 0.5})
@@ -93,6 +110,7 @@ class LabSimulator:
     pressures: tuple | None = None
     arch: str | None = "cpu"
     calls: int = field(default=0, compare=False)
+    replicates: int = 1
 
     def __post_init__(self):
         from ..lab.cases import COMPRESSION
@@ -103,6 +121,9 @@ class LabSimulator:
                              f"({', '.join(COMPRESSION)})")
         if self.pressures is not None:
             self.pressures = tuple(float(p) for p in self.pressures)
+        if int(self.replicates) < 1:
+            raise ValueError(f"calibration simulator: replicates must be >= 1, got {self.replicates}")
+        self.replicates = int(self.replicates)
 
     def key(self) -> str:
         """Identifies the simulation apart from the parameters (for the cache)."""
@@ -112,7 +133,23 @@ class LabSimulator:
         case["arch"] = self.arch or case["arch"]
         return case_key(case)
 
+    def replicate_points(self, values: dict) -> list[dict]:
+        """The simulations a parameter set stands for: ``values`` itself (the case's
+        seed; with one replicate, the only one) and ``values`` with each of the next
+        ``replicates - 1`` packing seeds."""
+        base = int(self.case[SEED])
+        return [dict(values)] + [dict(values, **{SEED: base + i}) for i in range(1, self.replicates)]
+
+    def combine(self, results: list) -> dict:
+        """The result of a parameter set from its replicates' results (their order)."""
+        return mean_result(results)
+
     def __call__(self, values: dict) -> dict:
+        """The result of a parameter set: the mean over the replicates' packings."""
+        return self.combine([self.simulate(p) for p in self.replicate_points(values)])
+
+    def simulate(self, values: dict) -> dict:
+        """One packing's result (a replicate point of :meth:`replicate_points`)."""
         self.calls += 1
         case = apply_parameters(self.case, values)
         reference = _preparation_case(self.case, values)
@@ -121,8 +158,38 @@ class LabSimulator:
         return run_compression_curves(case, reference, arch=self.arch)
 
 
-# one prepared sample per worker process: (preparation key, sample, saved state, porosity)
+def mean_result(results: list) -> dict:
+    """The mean curves of several results of the same test (replicates): each
+    pressure's q, eps_v and measured sigma3 (where given) averaged at the axial
+    strains of the first result below the smallest last strain of any, and at
+    that strain (linear interpolation).  One result is returned as it is."""
+    if len(results) == 1:
+        return results[0]
+    curves = []
+    for parts in zip(*(r["curves"] for r in results)):
+        first = parts[0]
+        end = min(max(c["eps1"]) for c in parts)
+        eps = np.asarray(first["eps1"], float)
+        eps = np.append(eps[eps < end], end)     # to the end every replicate reaches, not a row short
+        mean = {"sigma3": float(first["sigma3"]), "eps1": eps.tolist()}
+        for key in [k for k in ("q", "eps_v", "sigma3_measured") if k in first]:
+            rows = []
+            for c in parts:
+                x = np.asarray(c["eps1"], float)
+                order = np.argsort(x, kind="stable")
+                rows.append(np.interp(eps, x[order], np.asarray(c[key], float)[order]))
+            mean[key] = np.mean(rows, axis=0).tolist()
+        curves.append(mean)
+    return {"curves": curves, "n_particles": int(results[0]["n_particles"]),
+            "n_particles_each": [int(r["n_particles"]) for r in results],
+            "seconds": round(sum(float(r["seconds"]) for r in results), 3)}
+
+
+# the prepared samples of a worker process: preparation key -> (sample, saved state,
+# porosity), the most recent last; a few are held, so that replicates on other
+# packings, run by the same worker in turn, do not densify their samples again
 _PREPARED: dict = {}
+_HELD = 8
 
 
 def _preparation_case(case: dict, values: dict) -> dict:
@@ -143,16 +210,16 @@ def prepared_sample(case: dict, arch: str | None = None):
     from ..lab import cases as LC
 
     key = (case_key(case), arch)
-    held = _PREPARED.get("sample")
-    if held is not None and held[0] == key:
-        return held[1:]
-    if held is not None:
-        held[1].world.destroy()
-        _PREPARED.clear()
-    sample, porosity = LC.build_sample(case, arch)
-    densified = LC.densify(case, sample, porosity)
-    _PREPARED["sample"] = (key, sample, sample.save(), densified)
-    return _PREPARED["sample"][1:]
+    held = _PREPARED.pop(key, None)
+    if held is None:
+        while len(_PREPARED) >= _HELD:
+            oldest = next(iter(_PREPARED))
+            _PREPARED.pop(oldest)[0].world.destroy()
+        sample, porosity = LC.build_sample(case, arch)
+        densified = LC.densify(case, sample, porosity)
+        held = (sample, sample.save(), densified)
+    _PREPARED[key] = held                 # most recently used last
+    return held
 
 
 def _set_materials(case: dict, sample) -> None:

@@ -115,6 +115,12 @@ def _known_parameters(values: dict, path: str, ctx) -> None:
         raise CaseError("parameters", "name at least one parameter to calibrate")
 
 
+def _replicates_need_lab(values: dict, path: str, ctx) -> None:
+    if values["replicates"] > 1 and values["simulator"] != "lab":
+        raise CaseError("replicates", f"{values['replicates']} replicates need simulator: lab "
+                                      f"(the {values['simulator']} stand-in has no packing)")
+
+
 class _Parameters(Any):
     def validate(self, value, path, ctx):
         if not isinstance(value, dict):
@@ -132,8 +138,12 @@ CALIBRATE_CASE_SCHEMA = Section({
     "simulator": Param(str, "lab", choices=("lab", "closed_form"),
                        doc="lab: the DEM lab test; closed_form: a closed-form stand-in "
                            "(tidem.calibrate.synthetic) that checks the case and its outputs in seconds"),
+    "replicates": Param(int, 1, bounds=(1, None),
+                        doc="packings per parameter set (the lab case's seed and the next ones): the "
+                            "simulated curves are their mean, which scatters less in the parameters; "
+                            "the measured curves of a synthetic check must be made the same way"),
     "smoke": Any(default={}, doc="overrides (dotted keys) applied by --smoke for a reduced run"),
-}, rules=[_known_parameters])
+}, rules=[_known_parameters, _replicates_need_lab])
 
 
 def is_calibrate_case(data) -> bool:
