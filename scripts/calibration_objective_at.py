@@ -14,6 +14,11 @@ is J around it?
 
     python scripts/calibration_objective_at.py --axes --out docs/calibration \\
         '{"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}'
+
+With ``--set replicates=K`` every set is the mean over K packings (the case's
+``replicates``); ``--cache DIR`` keeps each simulation, so that a scan with
+K = 4 and then one with K = 1 (``--against-first``: the first set's own curves
+stand for data made with that K) simulate each packing once.
 """
 
 import argparse
@@ -22,9 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from tidem.calibrate.calibration import prepare_lab_case, resolve_calibrate_case, select_curves
+from tidem.calibrate.cache import PointCache
+from tidem.calibrate.calibration import prepare_lab_case, resolve_calibrate_case, select_curves, simulate_points
 from tidem.calibrate.data import Curve, read_curves
 from tidem.calibrate.objective import LoadSteps
+from tidem.calibrate.executors import SerialExecutor
 from tidem.calibrate.simulator import LabSimulator
 from tidem.io.calibrate_schema import load_calibrate_case
 
@@ -43,16 +50,19 @@ def main():
     ap.add_argument("--against-first", action="store_true",
                     help="measure against the first set's own curves instead of the data file (the "
                          "scatter of another sample size or rate, whose curves the data file does not hold)")
+    ap.add_argument("--cache", default=None, help="folder keeping every simulation (reused by later runs)")
     a = ap.parse_args()
     case = load_calibrate_case(resolve_calibrate_case(a.case), a.overrides)
     d = case["data"]
     curves = select_curves(read_curves(d["file"], d["units"]), d["pressures"], d["max_strain"], d["file"])
-    sim = LabSimulator(prepare_lab_case(case["lab"], curves))
+    sim = LabSimulator(prepare_lab_case(case["lab"], curves), replicates=case["replicates"])
+    cache, executor = PointCache(a.cache), SerialExecutor()
+    run = lambda values: simulate_points(sim, [values], executor, cache, progress=False)[0]
     sets = [json.loads(text) for text in a.values]
     seen = {}
     if a.against_first:
         key = json.dumps(sets[0], sort_keys=True)
-        seen[key] = sim(sets[0])
+        seen[key] = run(sets[0])
         curves = select_curves([Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]),
                                       np.asarray(c["eps_v"])) for c in seen[key]["curves"]],
                                (), d["max_strain"], "the first set's curves")
@@ -67,7 +77,7 @@ def main():
     for values in sets:
         key = json.dumps(values, sort_keys=True)
         if key not in seen:              # the centre appears once per axis: simulate it once
-            seen[key] = sim(values)
+            seen[key] = run(values)
         result = seen[key]
         row = {"values": values, "J_q": q_only.objective(q_only.response(result)),
                "J_q_eps_v": both.objective(both.response(result)),
@@ -77,27 +87,29 @@ def main():
         print(f"{json.dumps(values)}: J(q) = {row['J_q']:.3g}, J(q, eps_v) = {row['J_q_eps_v']:.3g}; "
               f"RMS of q / peak {rms}", flush=True)
     if a.axes:
-        write_landscape(Path(a.out), json.loads(a.values[0]), steps, rows)
+        write_landscape(Path(a.out), json.loads(a.values[0]), steps, rows, case["replicates"])
 
 
-def write_landscape(out: Path, centre: dict, steps: list, rows: list) -> None:
+def write_landscape(out: Path, centre: dict, steps: list, rows: list, replicates: int = 1) -> None:
     from tidem.io import jsonable, plot_xy
 
     out.mkdir(parents=True, exist_ok=True)
     n = len(steps)
     axes = {name: rows[i * n:(i + 1) * n] for i, name in enumerate(centre)}
-    doc = {"centre": centre, "steps": steps,
+    doc = {"centre": centre, "steps": steps, "replicates": replicates,
            "axes": {name: {key: [r[key] for r in part] for key in ("J_q", "J_q_eps_v", "rms_q_over_peak")}
                     for name, part in axes.items()}}
-    (out / "landscape.json").write_text(json.dumps(jsonable(doc), indent=2) + "\n")
+    stem = "landscape" if replicates == 1 else f"landscape_k{replicates}"
+    (out / f"{stem}.json").write_text(json.dumps(jsonable(doc), indent=2) + "\n")
     x = [100.0 * s for s in steps]
     series = {}
     for name, part in axes.items():
         series[f"{name}: J(q)"] = [r["J_q"] for r in part]
         series[f"{name}: J(q, eps_v)"] = [r["J_q_eps_v"] for r in part]
-    plot_xy(out / "landscape.png", x, series, xlabel="change of one parameter from the truth [%]",
-            ylabel="objective J (eq. 13, scaled)", title="objective along each axis through the truth")
-    print(f"wrote {out / 'landscape.json'} and {out / 'landscape.png'}")
+    plot_xy(out / f"{stem}.png", x, series, xlabel="change of one parameter from the truth [%]",
+            ylabel="objective J (eq. 13, scaled)",
+            title=f"objective along each axis through the truth, mean of {replicates} packing(s)")
+    print(f"wrote {out / stem}.json and .png")
 
 
 if __name__ == "__main__":

@@ -6,6 +6,8 @@ micro-parameters and writes the curves in the measured-data layout
 those parameters again.
 
     python scripts/make_calibration_data.py --out tidem/data/calibrate/biaxial_2d_synthetic.csv
+
+With the case's ``replicates: K`` the curves are the mean over its K packings.
 """
 
 import argparse
@@ -29,12 +31,15 @@ def main():
     a = ap.parse_args()
     case = load_calibrate_case(resolve_calibrate_case(a.case))
     values = json.loads(a.values)
-    result = LabSimulator(case["lab"])(values)
+    k = case["replicates"]     # the mean over the case's packings, as the calibration simulates
+    result = LabSimulator(case["lab"], replicates=k)(values)
     curves = [Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]), np.asarray(c["eps_v"]))
               for c in result["curves"]]
     comment = (f"made by scripts/make_calibration_data.py from the lab case of {case['name']} at "
                + ", ".join(f"{k} = {v:g}" for k, v in values.items())
-               + f"; {result['n_particles']} disks")
+               + f"; {result['n_particles']} disks"
+               + (f"; mean of {k} packings, seeds {case['lab']['seed']} to {case['lab']['seed'] + k - 1}"
+                  if k > 1 else ""))
     write_curves(a.out, curves, comment=comment)
     print(f"wrote {a.out}: {len(curves)} curves, {result['seconds']:.0f} s")
 
