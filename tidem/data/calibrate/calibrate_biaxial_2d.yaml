@@ -70,3 +70,7 @@ smoke:
   data.load_steps: 5
   method.type: seed000
   method.iterations: 1
+  replicates: 1
+  # in this process: a pool's workers would each start Taichi and make the sample
+  # again, which costs more than the eight short points they share
+  executor.type: serial
