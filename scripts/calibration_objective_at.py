@@ -18,7 +18,9 @@ is J around it?
 With ``--set replicates=K`` every set is the mean over K packings (the case's
 ``replicates``); ``--cache DIR`` keeps each simulation, so that a scan with
 K = 4 and then one with K = 1 (``--against-first``: the first set's own curves
-stand for data made with that K) simulate each packing once.
+stand for data made with that K) simulate each packing once.  ``--packings``
+prints each packing alone; ``--fit-to STRAIN`` puts the load steps on the
+first part of the curves only.
 """
 
 import argparse
@@ -51,6 +53,11 @@ def main():
                     help="measure against the first set's own curves instead of the data file (the "
                          "scatter of another sample size or rate, whose curves the data file does not hold)")
     ap.add_argument("--cache", default=None, help="folder keeping every simulation (reused by later runs)")
+    ap.add_argument("--fit-to", type=float, default=None, metavar="STRAIN",
+                    help="load steps on the curves up to this axial strain only (the runs go to the data's)")
+    ap.add_argument("--packings", action="store_true",
+                    help="also each packing alone: the packings' scatter at the first set, and how far "
+                         "each packing's q moves from its own curve at the first set")
     a = ap.parse_args()
     case = load_calibrate_case(resolve_calibrate_case(a.case), a.overrides)
     d = case["data"]
@@ -66,6 +73,8 @@ def main():
         curves = select_curves([Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]),
                                       np.asarray(c["eps_v"])) for c in seen[key]["curves"]],
                                (), d["max_strain"], "the first set's curves")
+    if a.fit_to is not None:
+        curves = select_curves(curves, (), a.fit_to, "the fitted part")
     # J of q alone and of q with eps_v: which targets see a parameter (ks/kn mostly shows in eps_v)
     both = LoadSteps(curves, d["load_steps"], ("q", "eps_v"))
     q_only = LoadSteps(curves, d["load_steps"], ("q",))
@@ -88,6 +97,35 @@ def main():
               f"RMS of q / peak {rms}", flush=True)
     if a.axes:
         write_landscape(Path(a.out), json.loads(a.values[0]), steps, rows, case["replicates"])
+    if a.packings:
+        print_packings(sim, sets if not a.axes else [sets[0]] + [v for v in sets if v != sets[0]],
+                       q_only, executor, cache)
+
+
+def print_packings(sim, sets, steps: LoadSteps, executor, cache) -> None:
+    """Each packing alone (from the cache where it is there): RMS over the load steps of
+    the packings' standard deviation at the first set, and of each packing's change
+    from its own curve at the first set, per pressure, as a percentage of the peak q."""
+    import dataclasses
+
+    one = dataclasses.replace(sim, replicates=1)
+    n = steps.n
+
+    def per_curve(r):
+        return [float(np.sqrt(np.mean(r[k * n:(k + 1) * n] ** 2))) for k in range(len(steps.curves))]
+
+    def packings(values):
+        runs = simulate_points(one, sim.replicate_points(values), executor, cache, progress=False)
+        return np.array([steps.response(r) for r in runs])
+
+    first = packings(sets[0])
+    spread = per_curve(first.std(axis=0, ddof=1) / steps.scales) if len(first) > 1 else []
+    print(f"packings at {json.dumps(sets[0])}: standard deviation "
+          + ", ".join(f"{100 * v:.1f} %" for v in spread) + " of peak q (RMS over the load steps)")
+    for values in sets[1:]:
+        moved = [per_curve((q - q0) / steps.scales) for q, q0 in zip(packings(values), first)]
+        print(f"  {json.dumps(values)}: each packing's q moved by "
+              + "; ".join(", ".join(f"{100 * v:.1f}" for v in m) for m in moved) + " % of peak")
 
 
 def write_landscape(out: Path, centre: dict, steps: list, rows: list, replicates: int = 1) -> None:
