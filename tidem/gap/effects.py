@@ -12,9 +12,10 @@ plants in synthetic data, and how it adds itself to each kind of simulator:
   where tidem has no DEM form of it yet.
 
 Built in: ``rolling_resistance`` (grain shape through a rolling-friction coefficient,
-the material key ``rolling_friction``), ``breakage`` (grain crushing: the closed-form
-model's pressure-dependent strength and dilatancy loss; no DEM form yet: a breakage model
-registers one with :func:`register_effect`), ``upscaling`` (seed 002: grain sizes times
+the material key ``rolling_friction``), ``breakage`` (grain crushing: in DEM the
+Weibull fragment replacement of seed 003 §2.2 with the dose 1 / sigma0, run by
+:class:`.dem.CrushableLabSimulator`; in the closed-form model a pressure-dependent
+strength and dilatancy loss), ``upscaling`` (seed 002: grain sizes times
 a factor at the same sample size, the PSD bounds ``specimen.psd.rmin/rmax``).  Users add
 their own with :func:`register_effect`.
 """
@@ -39,6 +40,7 @@ class Effect:
     description: str
     dem: Callable | None = field(default=None, compare=False)   # (case, value) -> lab parameters
     dem_case: Callable | None = field(default=None, compare=False)   # case -> case the DEM form needs
+    scan: tuple = ()               # doses the screen simulates (tidem.gap.screen), in the DEM form's range
 
     def dem_parameters(self, case: dict, value: float) -> dict:
         if self.dem is None:
@@ -56,6 +58,31 @@ def _rolling_law(case: dict) -> dict:
     # material's); at mu_r = 0 the rolling moment is capped at zero: the linear law's response
     for material in case["materials"]:
         material["contact"] = "rolling"
+    return case
+
+
+# The breakage dose b = BREAKAGE_STRESS / sigma0: the inverse of the Weibull characteristic
+# strength (seed 003 eq. 6), so b -> 0 is an unbreakable grain (the neutral base) and the
+# dose grows with the share of grains that fail at a given stress.
+BREAKAGE_STRESS = 0.05e6
+
+
+def _breakage(case: dict, value: float) -> dict:
+    return {"breakage.sigma0": BREAKAGE_STRESS / value} if value > 0 else {}
+
+
+def _breakage_section(case: dict) -> dict:
+    # Fragment replacement (tidem.breakage.frm) on the case's grains.  Without a breakage
+    # model of its own the case gets seed 003's Weibull modulus and size effect (the schema's
+    # defaults), the characteristic strength at the PSD's largest diameter, and only the
+    # original grains breakable (their fragments, at most 0.46 of the parent's radius, fall
+    # below d_min: one generation, which bounds the time step).  The base runs unbreakable;
+    # the points that set a dose switch the model on (tidem.gap.dem.CrushableLabSimulator).
+    b = case["breakage"]
+    if b["model"] == "none":
+        psd = case["specimen"]["psd"]
+        b["d0"], b["d_min"] = 2.0 * psd["rmax"], 2.0 * 0.95 * psd["rmin"]
+    b["model"] = "none"
     return case
 
 
@@ -93,14 +120,15 @@ def catalogue(names=None) -> list[Effect]:
 register_effect(Effect(
     "rolling_resistance", "mu_r", 0.0, 0.05, 1e-4, 1.0, (0.08, 0.3),
     "rolling resistance at the contacts, standing for non-round grains (seed 002: spheres "
-    "underestimate the peak of a real sand)", dem=_rolling, dem_case=_rolling_law))
+    "underestimate the peak of a real sand)", dem=_rolling, dem_case=_rolling_law, scan=(0.05, 0.2, 0.5)))
 register_effect(Effect(
     "breakage", "breakage", 0.0, 0.1, 1e-4, 1.0, (0.15, 0.4),
-    "grain breakage: strength and dilatancy lost with pressure (seeds 003, 004)"))
+    "grain breakage: strength and dilatancy lost with pressure (seeds 003, 004)",
+    dem=_breakage, dem_case=_breakage_section, scan=(0.03, 0.07, 0.15)))
 register_effect(Effect(
     "upscaling", "size_factor", 1.0, 1.5, 1.0, 6.0, (2.0, 4.0),
     "grain sizes scaled up at the same sample size (seed 002): fewer grains, a brittler curve",
-    dem=_upscaling))
+    dem=_upscaling, scan=(1.2, 1.4, 1.7)))
 
 
 @dataclass
