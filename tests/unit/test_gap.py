@@ -31,8 +31,33 @@ def test_dem_forms_translate_into_lab_parameters():
     sim = DemEffects(Lab())
     got = sim.translate({"kn": 5e7, "mu_r": 0.2, "size_factor": 3.0})
     assert got == {"kn": 5e7, "rolling_friction": 0.2, "specimen.psd.rmin": 3e-3, "specimen.psd.rmax": 6e-3}
+    # the breakage dose is the inverse of the Weibull characteristic strength (tidem.gap.effects)
+    assert sim.translate({"breakage": 0.2}) == {"breakage.sigma0": pytest.approx(0.05e6 / 0.2)}
+    register_effect(Effect("no_dem_form", "ndf", 0.0, 0.1, 0.0, 1.0, (0.1, 0.2), "closed form only"), replace=True)
     with pytest.raises(ValueError, match="no DEM form"):
-        sim.translate({"breakage": 0.2})
+        sim.translate({"ndf": 0.2})
+    EFFECTS.pop("no_dem_form")
+
+
+def test_screen_finds_a_withheld_rolling_resistance_on_the_closed_form_model():
+    # The screen (tidem.gap.screen: shared sensitivities, a dose scan, linear fits, the
+    # fitted points simulated) on closed-form data with mu_r = 0.3 planted (tidem.gap.withheld),
+    # started 10 % off the base truth: rolling resistance is ranked first and removes most
+    # of the held-out gap (measured: 2.1 -> 0.12), the other effects nothing; 13 shared
+    # points plus the fits: 43 simulations.  Seconds.
+    from tidem.calibrate.calibration import Parameter
+    from tidem.gap import Options, catalogue, diagnose
+    from tidem.gap.withheld import Withheld, withheld_curves
+
+    start = [Parameter("kn", 4.5e7, 1e7, 2e8), Parameter("ks_kn", 0.55, 0.05, 1.0), Parameter("mu", 0.45, 0.05, 1.5)]
+    curves = withheld_curves(Withheld("rolling_resistance", 0.3), pressures=(100e3, 200e3, 400e3))
+    d = diagnose(curves, lambda p: EffectModel(tuple(p), max_strain=0.05 * 1.001, points=101), start, catalogue(),
+                 [200e3], Options(fitter="screen"))
+    best = d["ranking"][0]
+    assert best["effect"] == "rolling_resistance" and best["strength"] == pytest.approx(0.3, rel=0.3)
+    assert best["held_out_rms"] < 0.2 * d["base"]["held_out"]["rms"]
+    assert all(r["reduction"] < 0.1 for r in d["ranking"][1:])
+    assert d["simulations"] < 60
 
 
 def test_neutral_effects_leave_the_model_alone_and_rolling_raises_peak_and_dilation():

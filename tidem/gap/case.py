@@ -12,10 +12,13 @@ Layout (every key but ``data`` has a default)::
       withheld: {effect: rolling_resistance, strength: 0.3, noise: 0.01, seed: 1}
     holdout: {pressures: [400.0e3]}          # default: the highest pressure
     simulator: closed_form                   # closed_form | dem (with a lab: section)
+    lab: {...}                               # simulator: dem: a calibrate-style lab case
     parameters: {kn: {initial: .., lower: .., upper: ..}, ks_kn: .., mu: ..}
     effects: [rolling_resistance, breakage, upscaling]    # default: the catalogue
     diagnosis: {load_steps: 20, targets: [q, eps_v], threshold_factor: 3.0, tolerance: 0.0,
                 min_reduction: 0.25, fitter: least_squares}
+                                # DEM: fitter: screen (tidem.gap.screen), seeds: [2, 3] (repeat
+                                # samples: the noise floor from their scatter)
     smoke: {key.path: value, ...}            # applied with --smoke
 """
 
@@ -119,7 +122,8 @@ def _curves(case: dict):
     return select_curves(curves, d.get("pressures") or (), d.get("max_strain"), d["file"]), d["file"]
 
 
-def _make_sim(case: dict, curves):
+def _make_sim(case: dict, curves, seed: int | None = None):
+    """``make(pressures)``: the case's simulator; ``seed``: on the DEM sample of that lab seed."""
     import numpy as np
 
     if case["simulator"] == "closed_form":
@@ -128,16 +132,18 @@ def _make_sim(case: dict, curves):
         top = 1.001 * max(float(np.max(c.eps1)) for c in curves)
         return lambda pressures: EffectModel(tuple(pressures), max_strain=top, points=101)
     from ..calibrate.calibration import prepare_lab_case
-    from ..calibrate.simulator import LabSimulator
+    from .dem import CrushableLabSimulator
     from .effects import DemEffects
 
-    lab = prepare_lab_case(case["lab"], curves)
+    lab = prepare_lab_case(case["lab"] if seed is None else {**case["lab"], "seed": int(seed)}, curves)
     effects = tuple(case["effects"])
-    return lambda pressures: DemEffects(LabSimulator(lab, pressures=tuple(pressures)), effects)
+    return lambda pressures: DemEffects(CrushableLabSimulator(lab, pressures=tuple(pressures)), effects)
 
 
-def run_gap(case: dict, out_dir, log=None) -> dict:
-    """Run the diagnosis of a loaded gap case; writes report.md, gap.json and PNGs."""
+def run_gap(case: dict, out_dir, log=None, cache=None) -> dict:
+    """Run the diagnosis of a loaded gap case; writes report.md, gap.json and PNGs
+    (``cache``: the point cache's folder, default DIR/cache; diagnoses of other data
+    with the same lab case share the screen's points there)."""
     from ..calibrate.cache import PointCache
     from ..calibrate.calibration import Parameter
     from .diagnosis import Options, diagnose
@@ -150,6 +156,9 @@ def run_gap(case: dict, out_dir, log=None) -> dict:
     holdout = (case.get("holdout") or {}).get("pressures") or [max(c.sigma3 for c in curves)]
     params = [Parameter(n, float(s["initial"]), s.get("lower"), s.get("upper")) for n, s in case["parameters"].items()]
     options = Options(**(case.get("diagnosis") or {}))
+    if options.seeds and case["simulator"] != "dem":
+        raise CaseError("diagnosis.seeds", "repeat samples need simulator: dem")
+    replicates = [_make_sim(case, curves, seed) for seed in options.seeds]
     result = diagnose(curves, _make_sim(case, curves), params, catalogue(case["effects"]),
-                      [float(p) for p in holdout], options, PointCache(out / "cache"), log)
+                      [float(p) for p in holdout], options, PointCache(cache or out / "cache"), log, replicates)
     return write_outputs(out, case, source, curves, result)

@@ -51,13 +51,17 @@ class Options:
     threshold_factor: float = 3.0
     tolerance: float = 0.0
     min_reduction: float = 0.25
-    fitter: str = "least_squares"        # least_squares | calibrate
+    fitter: str = "least_squares"        # least_squares | calibrate | screen
     method: dict = field(default_factory=dict)   # tidem.calibrate Method fields (fitter: calibrate)
     dim: int = 2
+    fd_step: float = 0.1                 # fitter: screen (tidem.gap.screen)
+    trust: float = 0.3
+    seeds: tuple = ()                    # DEM: lab seeds of the repeat samples for the noise floor
 
     def __post_init__(self):
-        if self.fitter not in ("least_squares", "calibrate"):
-            raise ValueError(f"diagnosis.fitter must be least_squares or calibrate, got {self.fitter!r}")
+        if self.fitter not in ("least_squares", "calibrate", "screen"):
+            raise ValueError(f"diagnosis.fitter must be least_squares, calibrate or screen, got {self.fitter!r}")
+        self.seeds = tuple(int(s) for s in self.seeds)
 
 
 def split_curves(curves, holdout_pressures):
@@ -169,12 +173,40 @@ def _judge(part_steps, evaluate, values, dim) -> dict:
             "features": _features(part_steps, result, dim)}
 
 
+def seed_noise(steps: dict, evaluate: dict, replicates: list, values: dict) -> float:
+    """The noise floor from repeat samples: the RMS of the scaled difference between the
+    response of each repeat sample (``replicates``: evaluators by part) and that of the
+    simulator's own sample at the same ``values``, over both parts: what a model exact but
+    for its sample leaves (a DEM sample's curve is chaotic in its parameters and packing)."""
+    squares = []
+    for rep in replicates:
+        for part, s in steps.items():
+            d = (s.response(rep[part](values)) - s.response(evaluate[part](values))) / s.scales
+            squares.append(float(np.mean(d ** 2)))
+    return float(np.sqrt(np.mean(squares)))
+
+
+def _fit_screen(steps, evaluate, base_params, effects, options, log):
+    """Base values and per effect the fitted values (``fitter: screen``, :mod:`.screen`)."""
+    from .screen import Screen
+
+    screen = Screen(steps, evaluate, base_params, effects, options.fd_step, options.trust, log=log)
+    cal = lambda v: steps["calibration"].objective(steps["calibration"].response(evaluate["calibration"](v)))
+    first = screen.fit_base()["values"]
+    base = min((first, screen.chord(first)), key=cal)
+    fitted = {e.name: screen.fit_effect(e)["values"] for e in effects}
+    return screen, base, fitted, cal
+
+
 def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effect], holdout_pressures,
-             options: Options | None = None, cache: PointCache | None = None, log=None) -> dict:
+             options: Options | None = None, cache: PointCache | None = None, log=None,
+             replicates=()) -> dict:
     """The gap diagnosis of measured ``curves`` (see the module docstring).
 
     ``make_sim(pressures)``: the simulator for those confining pressures, taking the
-    base parameters and the effects' parameters (:mod:`.effects`)."""
+    base parameters and the effects' parameters (:mod:`.effects`); ``replicates``: the
+    same for repeat samples (other lab seeds), whose scatter at the base's starting
+    values is then the noise floor (:func:`seed_noise`) instead of the data's own."""
     options = options or Options()
     cache = cache or PointCache(None)
     log = log or (lambda message: None)
@@ -184,13 +216,21 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
              "held_out": LoadSteps(held_curves, options.load_steps, tuple(options.targets))}
     sims = {part: make_sim(s.pressures) for part, s in steps.items()}
     evaluate = {part: _Evaluator(sim, cache) for part, sim in sims.items()}
-    noise = noise_floor(curves, options.targets)
+    if replicates:
+        reps = [{part: _Evaluator(r(s.pressures), cache) for part, s in steps.items()} for r in replicates]
+        noise = seed_noise(steps, evaluate, reps, {p.name: p.initial for p in base_params})
+        log(f"noise floor from {len(reps)} repeat samples: {noise:.3g}")
+    else:
+        noise = noise_floor(curves, options.targets)
     threshold = max(options.threshold_factor * noise, options.tolerance)
 
     log("calibrating the base model on " + ", ".join(f"{p / 1e3:g}" for p in steps["calibration"].pressures)
         + " kPa")
-    base_values = _fit(steps["calibration"], sims["calibration"], evaluate["calibration"], base_params,
-                       options, cache, log)
+    if options.fitter == "screen":
+        screen, base_values, fitted, cal_rms = _fit_screen(steps, evaluate, base_params, effects, options, log)
+    else:
+        base_values = _fit(steps["calibration"], sims["calibration"], evaluate["calibration"], base_params,
+                           options, cache, log)
     base = {"parameters": base_values,
             **{part: _judge(steps[part], evaluate[part], base_values, options.dim) for part in steps}}
     G0 = base["held_out"]["rms"]
@@ -200,18 +240,34 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
     scored = []
     # base parameters start at their calibrated values, and (least squares) at the user's start
     starts = [[Parameter(p.name, base_values[p.name], p.lower, p.upper) for p in base_params], base_params]
-    for effect in effects:
-        values = _fit_effect(steps["calibration"], sims["calibration"], evaluate["calibration"], starts, effect,
-                             options, cache, log)
+
+    def score(effect, values):
         judged = {part: _judge(steps[part], evaluate[part], values, options.dim) for part in steps}
         G = judged["held_out"]["rms"]
         helps = (G0 - G) > max(options.min_reduction * G0, noise)
-        scored.append({"effect": effect.name, "parameter": effect.parameter, "strength": values[effect.parameter],
-                       "parameters": values, "held_out_rms": G, "calibration_rms": judged["calibration"]["rms"],
-                       "reduction": 1.0 - G / G0 if G0 > 0 else 0.0, "helps": bool(helps), **judged})
         log(f"{effect.name}: {effect.parameter} = {values[effect.parameter]:.4g}, held-out RMS {G:.4g} "
             f"({100 * (1 - G / G0):.0f} % less)")
+        return {"effect": effect.name, "parameter": effect.parameter, "strength": values[effect.parameter],
+                "parameters": values, "held_out_rms": G, "calibration_rms": judged["calibration"]["rms"],
+                "reduction": 1.0 - G / G0 if G0 > 0 else 0.0, "helps": bool(helps), **judged}
+
+    for effect in effects:
+        if options.fitter == "screen":
+            values = fitted[effect.name]
+        else:
+            values = _fit_effect(steps["calibration"], sims["calibration"], evaluate["calibration"], starts,
+                                 effect, options, cache, log)
+        scored.append(score(effect, values))
     scored.sort(key=lambda s: s["held_out_rms"])
+    if options.fitter == "screen" and scored:
+        # the leading candidate's refit: a chord step from its screened point, kept when it
+        # fits the calibration curves better (never judged on the held-out ones)
+        effect = next(e for e in effects if e.name == scored[0]["effect"])
+        refined = screen.chord(scored[0]["parameters"], effect)
+        if cal_rms(refined) < scored[0]["calibration_rms"]:
+            log(f"{effect.name}: refined")
+            scored[0] = score(effect, refined)
+            scored.sort(key=lambda s: s["held_out_rms"])
     best = scored[0] if scored else None
     if G0 <= threshold:
         verdict, explanation = "none needed", None
