@@ -18,7 +18,9 @@ from ..calibrate.data import Curve
 from .effects import EFFECTS, catalogue
 from .model import EffectModel
 
-__all__ = ["Withheld", "suite", "withheld_curves", "BASE_TRUTH", "PRESSURES", "UNCATALOGUED"]
+__all__ = ["Withheld", "suite", "withheld_curves", "BASE_TRUTH", "PRESSURES", "UNCATALOGUED", "dem_suite",
+           "dem_withheld_curves", "DEM_SEED", "DEM_PRESSURES", "DEM_STRENGTHS", "dem_suite_files",
+           "as_issue_asks", "diagnose_dem_suite"]
 
 BASE_TRUTH = {"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}
 PRESSURES = (50e3, 100e3, 200e3, 400e3)
@@ -59,3 +61,103 @@ def suite(noise: float = 0.01, seed: int = 1) -> list[Withheld]:
         out += [Withheld(effect.name, s, noise, seed) for s in effect.strengths]
     out.append(Withheld("uncatalogued", UNCATALOGUED[1], noise, seed))
     return out
+
+
+# ---------------------------------------------------------------------- DEM-made data
+# The DEM withheld-effect suite: the same kinds of datasets made by DEM biaxial tests
+# (the lab: section of the gap_biaxial_2d_dem case) on a sample of its own (DEM_SEED; the
+# diagnosis shears the lab case's sample), with no added scatter: a repeat sample's
+# curves differ by more than any scatter a test adds (docs/calibration.md, "On the DEM").
+# The strengths are the catalogue's effects in DEM units: mu_r; the breakage dose
+# 0.05 MPa / sigma0 (tidem.gap.effects); grain sizes times 1.25 and 1.5 (a small sample
+# holds no larger grains).  Not catalogued: a pressure-dependent contact stiffness
+# (each pressure's curve made with kn times (sigma3 / 200 kPa)^(1/3), the Hertz exponent).
+DEM_SEED = 7
+DEM_PRESSURES = (100e3, 200e3, 400e3)
+DEM_STRENGTHS = {"rolling_resistance": (0.08, 0.3), "breakage": (0.05, 0.1), "upscaling": (1.25, 1.5)}
+DEM_UNCATALOGUED = ("stiffness_exponent", 1.0 / 3.0, 200e3)
+
+
+def dem_suite() -> list[Withheld]:
+    out = [Withheld(None, 0.0, 0.0, DEM_SEED)]
+    for name, strengths in DEM_STRENGTHS.items():
+        out += [Withheld(name, s, 0.0, DEM_SEED) for s in strengths]
+    out.append(Withheld("uncatalogued", DEM_UNCATALOGUED[1], 0.0, DEM_SEED))
+    return out
+
+
+def dem_withheld_curves(data: Withheld, lab: dict, pressures=DEM_PRESSURES) -> list[Curve]:
+    """``data`` made by DEM: the resolved ``lab`` case on the sample of seed ``data.seed``."""
+    import copy
+
+    from ..io import load_case
+    from .dem import CrushableLabSimulator
+    from .effects import DemEffects
+
+    case = copy.deepcopy(lab)
+    case["seed"] = data.seed
+    case = load_case(case)
+    sim = lambda p: DemEffects(CrushableLabSimulator(case, pressures=tuple(p)), tuple(DEM_STRENGTHS))
+    values = dict(BASE_TRUTH)
+    if data.effect == "uncatalogued":
+        runs = []
+        for p in pressures:
+            factor = (p / DEM_UNCATALOGUED[2]) ** data.strength
+            runs += sim([p])({**values, "kn": values["kn"] * factor})["curves"]
+    else:
+        if data.effect is not None:
+            values[EFFECTS[data.effect].parameter] = data.strength
+        runs = sim(pressures)(values)["curves"]
+    return [Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]), np.asarray(c["eps_v"]),
+                  source=f"DEM withheld {data.label}") for c in runs]
+
+
+def dem_suite_files():
+    """The shipped DEM datasets (tidem/data/gap/dem/withheld_*.csv) and their sidecar truth."""
+    import json
+    from importlib import resources
+
+    folder = resources.files("tidem") / "data" / "gap" / "dem"
+    truth = json.loads((folder / "truth.json").read_text(encoding="utf-8"))
+    return sorted(p for p in folder.iterdir() if p.name.startswith("withheld_") and p.name.endswith(".csv")), truth
+
+
+def as_issue_asks(truth: dict, s: dict) -> bool:
+    """The outcome issue 7 asks for on a dataset of planted ``truth``: the true effect
+    ranked first with the held-out RMS at least halved; none needed without an effect; an
+    unexplained remainder, no effect named, for the uncatalogued one."""
+    if truth["effect"] is None:
+        return s["verdict"] == "none needed"
+    if truth["effect"] == "uncatalogued":
+        return s["verdict"] == "unexplained remainder" and s["effect"] is None
+    best = s["ranking"][0]
+    return best["effect"] == truth["effect"] and best["held_out_rms"] <= 0.5 * s["base"]["held_out"]["rms"]
+
+
+def diagnose_dem_suite(out, only=(), log=print) -> list[dict]:
+    """The gap_biaxial_2d_dem diagnosis of every DEM dataset (``only``: those stems), blind
+    (the case reads the CSV only), each in out/<stem>/, all on one point cache out/cache
+    (the screen's points are shared); per dataset a row of the outcome against the truth."""
+    import time
+    from pathlib import Path
+
+    from .case import load_gap_case, resolve_gap_case, run_gap
+
+    out = Path(out)
+    files, truth = dem_suite_files()
+    rows = []
+    for path in files:
+        stem = path.name[:-4]
+        if only and stem not in only:
+            continue
+        t0 = time.perf_counter()
+        case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={path}"])
+        s = run_gap(case, out / stem, log=lambda m: log(f"  {stem}: {m}"), cache=out / "cache")
+        t = truth[path.name]
+        rows.append({"dataset": stem, "truth": t, "verdict": s["verdict"], "effect": s["effect"],
+                     "ranking": [[r["effect"], r["held_out_rms"], r["strength"]] for r in s["ranking"]],
+                     "base_held_out": s["base"]["held_out"]["rms"], "noise_floor": s["noise_floor"],
+                     "threshold": s["threshold"], "simulations": s["simulations"],
+                     "seconds": round(time.perf_counter() - t0, 1), "as_issue_asks": as_issue_asks(t, s)})
+        log(f"{stem}: {rows[-1]}")
+    return rows

@@ -1,0 +1,52 @@
+# Gap diagnosis on DEM: biaxial curves (2D disks) made by DEM with an effect the diagnosis
+# is not told about (tidem/data/gap/dem/, SOURCE.md there; made by
+# scripts/make_withheld_data.py --simulator dem), diagnosed with the DEM itself.
+# The lab is the smoke sample of calibrate_biaxial_2d (about 70 disks, 12 mm x 24 mm) to
+# 2 % axial strain at 100, 200 and 400 kPa; the base (kn, ks/kn, mu) starts 10 % off the
+# parameters the data were made with, standing for a prior calibration: the screen
+# (diagnosis.fitter: screen, tidem.gap.screen) linearises the DEM about that start.
+# The data were made on another sample (lab seed 7) than the diagnosis shears (seed 1),
+# and the noise floor is the scatter of two more samples (seeds 2, 3) at the start.
+# 200 kPa is held out: breakage shows at 400 kPa only, so a fit on 100-200 kPa could not
+# see it.  Minutes on one core once the points are cached (tens of DEM biaxials).
+name: gap_biaxial_2d_dem
+data:
+  file: dem/withheld_a.csv
+  units: {stress: kPa, strain: percent}
+holdout: {pressures: [200.0e3]}
+simulator: dem
+lab:
+  name: gap_biaxial_2d_dem_lab
+  dim: 2
+  seed: 1
+  arch: cpu
+  engine: {local_damping: 0.7}
+  materials:
+    - {name: sand, density: 2650, kn: 5.0e7, friction: 0.5}
+  specimen:
+    shape: box
+    size: [0.012, 0.024]
+    psd: {type: uniform, rmin: 0.8e-3, rmax: 1.2e-3}
+    porosity: 0.2
+    method: expansion
+    recipe: dense
+  test:
+    type: biaxial
+    sigma3: [100.0e3, 200.0e3, 400.0e3]
+    strain_rate: auto
+    inertial_number: 2.0e-3
+    max_strain: 0.0205
+    membrane: 0.05
+    ramp_steps: 100
+    servo_cap: 0.3
+  output: {history_every: 50, snapshots: false, plots: false}
+parameters:
+  kn: {initial: 4.5e7, lower: 1.0e7, upper: 2.0e8}
+  ks_kn: {initial: 0.55, lower: 0.1, upper: 1.0}
+  mu: {initial: 0.45, lower: 0.05, upper: 1.5}
+effects: [rolling_resistance, breakage, upscaling]
+diagnosis: {load_steps: 10, targets: [q, eps_v], threshold_factor: 3.0, fitter: screen, fd_step: 0.1,
+            trust: 0.3, seeds: [2, 3]}
+smoke:
+  effects: [rolling_resistance]
+  diagnosis.seeds: []
