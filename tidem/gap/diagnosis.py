@@ -56,6 +56,7 @@ class Options:
     dim: int = 2
     fd_step: float = 0.1                 # fitter: screen (tidem.gap.screen)
     trust: float = 0.3
+    refine: bool = True                  # fitter: screen: a chord step for the base and the leading effect
     seeds: tuple = ()                    # DEM: lab seeds of the repeat samples for the noise floor
 
     def __post_init__(self):
@@ -178,10 +179,12 @@ def seed_noise(steps: dict, evaluate: dict, replicates: list, values: dict) -> f
     response of each repeat sample (``replicates``: evaluators by part) and that of the
     simulator's own sample at the same ``values``, over both parts: what a model exact but
     for its sample leaves (a DEM sample's curve is chaotic in its parameters and packing)."""
+    # one sample after the other (a DEM simulator prepares a sample again when the seed changes)
+    own = {part: s.response(evaluate[part](values)) for part, s in steps.items()}
     squares = []
     for rep in replicates:
         for part, s in steps.items():
-            d = (s.response(rep[part](values)) - s.response(evaluate[part](values))) / s.scales
+            d = (s.response(rep[part](values)) - own[part]) / s.scales
             squares.append(float(np.mean(d ** 2)))
     return float(np.sqrt(np.mean(squares)))
 
@@ -193,7 +196,7 @@ def _fit_screen(steps, evaluate, base_params, effects, options, log):
     screen = Screen(steps, evaluate, base_params, effects, options.fd_step, options.trust, log=log)
     cal = lambda v: steps["calibration"].objective(steps["calibration"].response(evaluate["calibration"](v)))
     first = screen.fit_base()["values"]
-    base = min((first, screen.chord(first)), key=cal)
+    base = min((first, screen.chord(first)), key=cal) if options.refine else first
     fitted = {e.name: screen.fit_effect(e)["values"] for e in effects}
     return screen, base, fitted, cal
 
@@ -208,7 +211,7 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
     same for repeat samples (other lab seeds), whose scatter at the base's starting
     values is then the noise floor (:func:`seed_noise`) instead of the data's own."""
     options = options or Options()
-    cache = cache or PointCache(None)
+    cache = PointCache(None) if cache is None else cache   # an empty cache is falsy (len 0)
     log = log or (lambda message: None)
     t0 = time.perf_counter()
     cal_curves, held_curves = split_curves(curves, holdout_pressures)
@@ -259,7 +262,7 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
                                  effect, options, cache, log)
         scored.append(score(effect, values))
     scored.sort(key=lambda s: s["held_out_rms"])
-    if options.fitter == "screen" and scored:
+    if options.fitter == "screen" and options.refine and scored:
         # the leading candidate's refit: a chord step from its screened point, kept when it
         # fits the calibration curves better (never judged on the held-out ones)
         effect = next(e for e in effects if e.name == scored[0]["effect"])

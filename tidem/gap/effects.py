@@ -128,7 +128,7 @@ register_effect(Effect(
 register_effect(Effect(
     "upscaling", "size_factor", 1.0, 1.5, 1.0, 6.0, (2.0, 4.0),
     "grain sizes scaled up at the same sample size (seed 002): fewer grains, a brittler curve",
-    dem=_upscaling, scan=(1.2, 1.4, 1.7)))
+    dem=_upscaling, scan=(1.2, 1.35, 1.5)))
 
 
 @dataclass

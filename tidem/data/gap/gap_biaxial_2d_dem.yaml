@@ -46,7 +46,7 @@ parameters:
   mu: {initial: 0.45, lower: 0.05, upper: 1.5}
 effects: [rolling_resistance, breakage, upscaling]
 diagnosis: {load_steps: 10, targets: [q, eps_v], threshold_factor: 3.0, fitter: screen, fd_step: 0.1,
-            trust: 0.3, seeds: [2, 3]}
+            trust: 0.3, refine: false, seeds: [2, 3]}
 smoke:
   effects: [rolling_resistance]
   diagnosis.seeds: []
