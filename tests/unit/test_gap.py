@@ -134,3 +134,22 @@ def test_dem_rolling_resistance_switches_the_case_to_the_rolling_law():
     case = apply_parameters(sim.simulator.case, sim.translate({"mu": 0.4, "mu_r": 0.2, "size_factor": 2.0}))
     assert case["materials"][0]["rolling_friction"] == 0.2
     assert case["specimen"]["psd"]["rmax"] == pytest.approx(2 * lab["specimen"]["psd"]["rmax"])
+
+
+def test_dem_gap_case_loads_and_its_data_name_no_effect():
+    # the DEM withheld-effect suite is blind: the CSVs the diagnosis reads say nothing of
+    # the planted effect, which only the sidecar truth.json holds (one entry per file)
+    from pathlib import Path
+
+    from tidem.gap.case import resolve_gap_case
+    from tidem.gap.withheld import dem_suite, dem_suite_files
+
+    case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"))
+    assert case["simulator"] == "dem" and Path(case["data"]["file"]).is_file()
+    files, truth = dem_suite_files()
+    assert sorted(truth) == [p.name for p in files] and len(files) == len(dem_suite())
+    for p in files:
+        text = p.read_text().lower()
+        assert not any(word in text for word in ("rolling", "breakage", "upscaling", "uncatalogued", "seed"))
+    with pytest.raises(CaseError, match="diagnosis"):
+        load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"fitter": "nope"}})

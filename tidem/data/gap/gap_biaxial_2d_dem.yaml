@@ -6,7 +6,9 @@
 # parameters the data were made with, standing for a prior calibration: the screen
 # (diagnosis.fitter: screen, tidem.gap.screen) linearises the DEM about that start.
 # The data were made on another sample (lab seed 7) than the diagnosis shears (seed 1),
-# and the noise floor is the scatter of two more samples (seeds 2, 3) at the start.
+# and the noise floor N is the scatter of two more samples (seeds 2, 3) at the start: the
+# RMS a model exact but for its sample leaves, so the gap counts as closed below N itself
+# (threshold_factor 1; the default 3 is for the data's own scatter, not a model's).
 # 200 kPa is held out: breakage shows at 400 kPa only, so a fit on 100-200 kPa could not
 # see it.  Minutes on one core once the points are cached (tens of DEM biaxials).
 name: gap_biaxial_2d_dem
@@ -45,7 +47,7 @@ parameters:
   ks_kn: {initial: 0.55, lower: 0.1, upper: 1.0}
   mu: {initial: 0.45, lower: 0.05, upper: 1.5}
 effects: [rolling_resistance, breakage, upscaling]
-diagnosis: {load_steps: 10, targets: [q, eps_v], threshold_factor: 3.0, fitter: screen, fd_step: 0.1,
+diagnosis: {load_steps: 10, targets: [q, eps_v], threshold_factor: 1.0, fitter: screen, fd_step: 0.1,
             trust: 0.3, refine: false, seeds: [2, 3]}
 smoke:
   effects: [rolling_resistance]
