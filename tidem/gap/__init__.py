@@ -8,7 +8,11 @@ effect closes the gap (``tidem gap CASE.yaml``, docs/gap.md).
 * ``features``: named curve features and where along the strain axis a residual lies;
 * ``diagnosis``: calibrate the base, score each effect by the held-out gap it leaves,
   rank, and say when no effect is needed or a remainder stays unexplained;
-* ``withheld``: synthetic "measured" data with an effect the diagnosis is not told about;
+* ``screen``: the cheap screen for DEM simulators (shared sensitivities, a dose scan per
+  effect, linear fits; the fitted points then simulated);
+* ``dem``: a DEM lab simulator whose grains can break (the breakage effect's DEM form);
+* ``withheld``: "measured" data with an effect the diagnosis is not told about (made by
+  the closed-form model, or by DEM: the DEM withheld-effect suite);
 * ``case``, ``report``: the case file, report.md, gap.json and the PNGs.
 """
 
