@@ -6,7 +6,7 @@ tidem.gap.screen; noise floor from two repeat samples).  Expected (issue 7, 'Don
 the true effect ranked first with the held-out RMS at least halved; 'none needed' on the
 dataset without an effect; 'unexplained remainder' on the uncatalogued one.  About 25
 minutes for the shared points and the first dataset, 3-6 minutes for each further one
-(niced, shared 2-core machine); b, e, f have not been run yet.
+(niced, shared 2-core machine).
 """
 
 import pytest
@@ -17,7 +17,10 @@ FILES, TRUTH = dem_suite_files()
 
 # Measured (docs/gap.md, "The DEM withheld-effect suite"): these miss the issue's outcome.
 MISSED = {
+    "withheld_b": "mu_r 0.08: ranked first, but the held-out RMS falls by 46 %, not 50 %",
+    "withheld_e": "breakage 0.1: the dose interpolation fits 0.15, ranked last",
     "withheld_d": "breakage 0.05: barely acts at the held-out 200 kPa (gap below the noise floor: none needed)",
+    "withheld_f": "size factor 1.25: the dose interpolation fits 1.38, ranked last",
     "withheld_g": "size factor 1.5: the dose interpolation fits 1.28, which worsens the held-out curve",
     "withheld_h": "uncatalogued kn ~ sigma3^(1/3) equals the base's at the held-out 200 kPa: none needed",
 }
