@@ -113,10 +113,7 @@ def test_the_table_was_measured_on_this_fill(fos_fill):
 
 
 @pytest.mark.slow   # strength reduction of a 1,000-disk slope: 3-4 minutes an angle here
-@pytest.mark.parametrize("beta", [pytest.param(15.0, marks=pytest.mark.xfail(
-    strict=True, reason="measured: this fill's 15 deg slope fails at F = 1.3 (contact friction "
-                        "0.14, table phi 19.1 deg), as the 20 deg one does: bulk FoS 1.275 against "
-                        "tan(24.2)/tan(15) = 1.68 (-24 %) (docs/slope.md)")), 20.0])
+@pytest.mark.parametrize("beta", [15.0, 20.0])
 def test_bulk_strength_reduction_fos_is_tan_phi_over_tan_beta(fos_fill, beta):
     # Expected: FoS = tan(phi) / tan(beta), the dry cohesionless infinite slope; phi is the
     # peak bulk friction angle of the fill's material at mu = 0.8, measured by the biaxial
@@ -136,8 +133,15 @@ def test_bulk_strength_reduction_fos_is_tan_phi_over_tan_beta(fos_fill, beta):
     # a trial stops once stable (after the 3,000-step window) or failed; one still moving
     # at its end ("unstable") counts as failure, so it runs long enough for this slope to
     # settle after the reduction (at 16,000 steps the 15 deg slope was unstable at F = 1.2)
+    # the friction of each trial lowered over 4,000 steps and held 4,000 more before the
+    # displacements are measured: the packing settles to its new friction (0.2 diameters
+    # at F = 1.3, enough to be judged failed when measured from the drop), and the trial
+    # fails only when the slope then goes on moving.  Measured: 15 deg 1.475 (-12 %),
+    # 20 deg 1.275 (+3 %); with the friction dropped at once and judged from the drop
+    # both failed at F = 1.3 (15 deg -24 %) (docs/slope.md)
     fos = strength_reduction(fill, FOS_TH, step=0.1, max_factor=3.0, refine=1, trial_steps=40000,
-                             mode="bulk", table=table, restart=True)
+                             mode="bulk", table=table, restart=True, ramp_steps=4000,
+                             settle_steps=4000)
     expected = infinite_slope_fos(phi, beta)
     print(f"[verify] bulk strength reduction at {beta:g} deg: FoS {fos['fos']:.3f} in "
           f"{[round(v, 3) for v in fos['bracket']]}, tan({phi:.2f})/tan({beta:g}) = "

@@ -32,7 +32,7 @@ class _Fill:
 
 
 def test_search_brackets_and_bisects(monkeypatch):
-    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None):
+    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None, **_ramp):
         strength.reduce_strength(fill, factor, base, table)
         return "stable" if factor < 2.3 else "unstable"
 
@@ -47,7 +47,7 @@ def test_search_brackets_and_bisects(monkeypatch):
 
 
 def test_stands_at_the_largest_factor(monkeypatch):
-    monkeypatch.setattr(strength, "_trial", lambda *a: "stable")
+    monkeypatch.setattr(strength, "_trial", lambda *a, **_ramp: "stable")
     out = strength.strength_reduction(_Fill(), step=1.0, max_factor=3.0)
     assert out["fos"] is None and out["bracket"] == [3.0, None]
     with pytest.raises(ValueError, match="step"):
@@ -68,7 +68,7 @@ def test_bulk_mode_reduces_tan_phi(monkeypatch):
     tan_beta = math.tan(math.radians(20.0))
     seen = []
 
-    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None):
+    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None, **_ramp):
         strength.reduce_strength(fill, factor, base, table)
         mu = fill.world.materials[0]["friction"]
         seen.append(mu)
@@ -91,7 +91,7 @@ def test_bulk_mode_reduces_tan_phi(monkeypatch):
 
 
 def test_bulk_mode_stops_at_the_end_of_the_table(monkeypatch):
-    monkeypatch.setattr(strength, "_trial", lambda *a: "stable")
+    monkeypatch.setattr(strength, "_trial", lambda *a, **_ramp: "stable")
     table = _linear_table()
     out = strength.strength_reduction(_Fill(), step=0.5, max_factor=10.0, mode="bulk", table=table)
     assert out["max_factor"] == pytest.approx((0.2 + 0.8 * 0.6) / 0.2)
@@ -103,7 +103,7 @@ def test_bulk_mode_stops_at_the_end_of_the_table(monkeypatch):
 
 
 def test_contact_mode_with_a_table_reports_the_bulk_fos(monkeypatch):
-    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None):
+    def trial(fill, factor, base, th, steps, check_every, min_steps, table=None, **_ramp):
         assert table is None            # contact mode divides mu
         strength.reduce_strength(fill, factor, base, table)
         return "stable" if factor < 2.3 else "failed"
@@ -118,7 +118,7 @@ def test_contact_mode_with_a_table_reports_the_bulk_fos(monkeypatch):
 
 
 def test_restart_starts_every_trial_from_the_released_slope(monkeypatch):
-    monkeypatch.setattr(strength, "_trial", lambda *a: "stable" if a[1] < 2.3 else "unstable")
+    monkeypatch.setattr(strength, "_trial", lambda *a, **_ramp: "stable" if a[1] < 2.3 else "unstable")
     fill = _Fill()
     out = strength.strength_reduction(fill, step=0.5, max_factor=4.0, refine=1, restart=True)
     assert [f for f, _ in out["trials"]] == [1.5, 2.0, 2.5, 2.25]
@@ -126,3 +126,35 @@ def test_restart_starts_every_trial_from_the_released_slope(monkeypatch):
     # three stepping trials, then (last stable state, released) before the bisection
     assert fill.restored[:3] == [released] * 3 and fill.restored[4] is released
     assert out["bracket"] == [2.25, 2.5]
+
+
+def test_a_trial_ramps_the_friction_and_judges_after_settling(monkeypatch):
+    # the friction goes down in equal steps of F from the trial's start to its own
+    # (0.6 / 1.5 = 0.4 reached at the ramp's end), is then held for the settling
+    # window, and the displacements are measured from the state after it
+    import numpy as np
+
+    fill = _Fill()
+    w = fill.world
+    w.positions, w.log = np.zeros((1, 2)), []
+
+    def run(steps):
+        w.log.append((steps, w.materials[0]["friction"]))
+        w.positions = w.positions + steps
+
+    w.run = run
+
+    def judge(f, th, **kw):
+        w.log.append(("judge", float(f.x_ref[0, 0])))
+        return type("R", (), {"verdict": "stable"})()
+
+    monkeypatch.setattr(strength, "judge", judge)
+    word = strength._trial(fill, 1.5, {"rock": 0.6}, None, 100, 500, 100, start=1.0,
+                           ramp_steps=2000, settle_steps=300)
+    assert word == "stable"
+    frictions = [mu for _, mu in w.log[:4]]
+    assert frictions == pytest.approx([0.6 / f for f in (1.125, 1.25, 1.375, 1.5)])
+    assert [n for n, _ in w.log[:5]] == [500] * 4 + [300]
+    assert w.log[5] == ("judge", 2300.0)
+    with pytest.raises(ValueError, match="ramp_steps"):
+        strength.strength_reduction(_Fill(), ramp_steps=-1)

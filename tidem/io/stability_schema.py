@@ -155,6 +155,13 @@ STRENGTH = Section({
                      doc="every trial from the released slope (F = 1) instead of the last "
                          "trial's state (a face that ravels at each reduction is not flattened "
                          "trial after trial)"),
+    "ramp_steps": Param(int, 0, bounds=(0, None),
+                        doc="each trial lowers the strength gradually, from the state it starts "
+                            "from to its own F, over this many steps (0: at once)"),
+    "settle_steps": Param(int, 0, bounds=(0, None),
+                          doc="then holds it this long before its displacements are measured: a "
+                              "packing that settles to a new equilibrium is not failed, only one "
+                              "that goes on moving"),
 }, doc="factor of safety: strength divided by F stepwise until failure (tidem.stability.strength)")
 
 OUTPUT = Section({

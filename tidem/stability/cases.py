@@ -269,7 +269,8 @@ def run_slope_case(case: dict, out_dir, arch: str | None = None, log=None) -> di
                                          refine=sr["refine"], trial_steps=sr["trial_steps"],
                                          check_every=case["judge"]["check_every"], log=say,
                                          mode=sr["mode"], table=table,
-                                         restart=sr["restart"])
+                                         restart=sr["restart"], ramp_steps=sr["ramp_steps"],
+                                         settle_steps=sr["settle_steps"])
             except ValueError as exc:      # the fill's friction off the table
                 raise CaseError("strength_reduction.phi_table", str(exc)) from None
             fos["phi_table"] = _table_record(table, fill, sr)

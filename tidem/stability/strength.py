@@ -52,9 +52,23 @@ def reduce_strength(fill: Fill, factor: float, base: dict, table=None):
 
 
 def _trial(fill: Fill, factor: float, base: dict, th: C.Thresholds, steps: int,
-           check_every: int, min_steps: int, table=None) -> str:
+           check_every: int, min_steps: int, table=None, start: float = 1.0,
+           ramp_steps: int = 0, settle_steps: int = 0) -> str:
+    # The strength goes from F = start to F = factor over ramp_steps (a ramp, not a
+    # sudden drop that shakes the packing), then settle_steps at F: a packing whose
+    # friction is lowered rearranges and settles to a new equilibrium, which is not
+    # failure.  Displacements are judged from the state after that window, so the
+    # trial fails when the slope finds no new equilibrium (goes on moving), as
+    # continuum and PFC strength reduction judge it (Dawson et al. 1999).
+    w = fill.world
+    n = max(1, -(-ramp_steps // check_every)) if ramp_steps > 0 else 0
+    for k in range(1, n + 1):
+        reduce_strength(fill, start + (factor - start) * k / n, base, table)
+        w.run(steps=ramp_steps // n)
     reduce_strength(fill, factor, base, table)
-    fill.x_ref = fill.world.positions.copy()     # failure: motion during this trial
+    if settle_steps > 0:
+        w.run(steps=settle_steps)
+    fill.x_ref = w.positions.copy()     # failure: motion during this trial (after settling)
     res = judge(fill, th, max_steps=steps, check_every=check_every, min_steps=min_steps)
     return res.verdict
 
@@ -62,7 +76,8 @@ def _trial(fill: Fill, factor: float, base: dict, th: C.Thresholds, steps: int,
 def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float = 0.1,
                        max_factor: float = 3.0, refine: int = 2, trial_steps: int = 20_000,
                        check_every: int = 500, min_steps: int | None = None, log=None,
-                       mode: str = "contact", table=None, restart: bool = False) -> dict:
+                       mode: str = "contact", table=None, restart: bool = False,
+                       ramp_steps: int = 0, settle_steps: int = 0) -> dict:
     """FoS of a released, stable fill (see the module docstring).  Returns
     ``fos``, ``bracket`` [F stable, F failed] (F failed is None when the slope
     stands at ``max_factor``), ``trials`` (F, verdict) in order, and the
@@ -71,7 +86,12 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
     ``contact`` (the same for the contact friction).  ``restart``: every trial
     starts from the released slope (F = 1) instead of the last trial's state, so
     a face that ravels a little at each reduction is not flattened trial after
-    trial.  The fill is left in its last stable state, frictions restored."""
+    trial.  ``ramp_steps``: each trial lowers the strength gradually from the
+    state it starts from (F = 1 with ``restart``, else the last stable F) to its
+    own over that many steps; ``settle_steps``: then holds it that long before
+    the displacements are measured, so a packing that settles to a new
+    equilibrium is not judged failed, only one that goes on moving.  The fill is
+    left in its last stable state, frictions restored."""
     th = th or C.Thresholds()
     if mode not in MODES:
         raise ValueError(f"strength reduction: mode {mode!r} is not one of {', '.join(MODES)}")
@@ -79,6 +99,8 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
         raise ValueError("strength reduction: mode bulk needs a table phi(mu)")
     if not step > 0:
         raise ValueError(f"strength reduction: step must be > 0, got {step}")
+    if ramp_steps < 0 or settle_steps < 0:
+        raise ValueError("strength reduction: ramp_steps and settle_steps must be >= 0")
     if not max_factor > 1:
         raise ValueError(f"strength reduction: max_factor must be > 1, got {max_factor}")
     say = log or (lambda _m: None)
@@ -100,7 +122,9 @@ def strength_reduction(fill: Fill, th: C.Thresholds | None = None, step: float =
         """One trial at F = f; keeps the bracket and the last stable state."""
         if restart:
             fill.restore(released)
-        word = _trial(fill, f, base, th, trial_steps, check_every, min_steps, bulk_table)
+        word = _trial(fill, f, base, th, trial_steps, check_every, min_steps, bulk_table,
+                      start=1.0 if restart else state["stable"], ramp_steps=ramp_steps,
+                      settle_steps=settle_steps)
         trials.append((f, word))
         say(f"strength reduction: F = {f:.3f}: {word}")
         if word == "stable":
