@@ -10,7 +10,9 @@ continuum method), or with ``restart`` each from the released slope; the first
 trial judged failed (or not stable within its steps) brackets the FoS, and
 ``refine`` bisections, each restarted from the last stable state, narrow the
 bracket.  The FoS reported is the bracket's
-middle.
+middle.  A trial can lower the strength gradually (``ramp_steps``) and let the
+packing settle at it (``settle_steps``) before its displacements are measured,
+so that it fails only when the slope finds no new equilibrium.
 
 For a cohesionless infinite slope FoS = tan(phi) / tan(beta) with phi the bulk
 friction angle; in DEM the bulk angle is not proportional to the contact
