@@ -108,9 +108,19 @@ def _describe_crushing(case: dict) -> str:
             f"{t['per_size']} per size at d = {sizes} cm{law})")
 
 
+def _describe_particle_crushing(case: dict) -> str:
+    t, b = case["test"], case["breakage"]
+    sizes = ", ".join(f"{1e3 * d:g}" for d in t["sizes"])
+    return (f"{case['name']} ({case['dim']}D particle_crushing test, {t['per_size']} spheres per size "
+            f"at d = {sizes} mm, Weibull m = {b['m']:g}, sigma0 = {b['sigma0']:g} Pa at "
+            f"d0 = {b['d0']:g} m, n_d = {b['n_d']:g})")
+
+
 def _describe_lab(case: dict) -> str:
     if case["test"]["type"] == "crushing":
         return _describe_crushing(case)
+    if case["test"]["type"] == "particle_crushing":
+        return _describe_particle_crushing(case)
     sp, t = case["specimen"], case["test"]
     size = " x ".join(f"{v:g}" for v in sp["size"])
     dense = f"porosity {sp['porosity']:g}" if sp["porosity"] is not None else f"{sp['count']} particles"
@@ -119,7 +129,9 @@ def _describe_lab(case: dict) -> str:
         t["type"], lambda: f"sigma3 {_kpa(t['sigma3'])}")()
     g = sp.get("grains")
     grains = ("" if g is None else f"{g['aspect_ratio']:g}:1 elongated clumps of {g['pebbles']} pebbles, "
-              if g["type"] == "elongated" else f"angular clumps ({g['shape'] or 'default shape'}), ")
+              if g["type"] == "elongated" else
+              f"bonded {g['kind']} clusters of {g['elements']} elements, " if g["type"] == "cluster"
+              else f"angular clumps ({g['shape'] or 'default shape'}), ")
     return (f"{case['name']} ({case['dim']}D {t['type']} test, {sp['shape']} {size} m, {grains}"
             f"{sp['psd']['type']} PSD, {dense}, {load})")
 
@@ -192,7 +204,9 @@ def _lab_result(row: dict) -> str:
     parts = [f"{key} {fmt(row[key])}" for key, fmt in (
         ("q_peak", lambda v: f"{v / 1e3:.4g} kPa"), ("phi_peak_deg", lambda v: f"{v:.3g} deg"),
         ("E50", lambda v: f"{v / 1e6:.4g} MPa"), ("Es", lambda v: f"{v / 1e6:.4g} MPa"),
-        ("E_ur", lambda v: f"{v / 1e6:.4g} MPa"), ("crushing_load", lambda v: f"{v / 1e3:.4g} kN"))
+        ("E_ur", lambda v: f"{v / 1e6:.4g} MPa"), ("crushing_load", lambda v: f"{v / 1e3:.4g} kN"),
+        ("m", lambda v: f"{v:.3g}"), ("sigma0", lambda v: f"{v / 1e6:.4g} MPa"),
+        ("B_g", lambda v: f"{v:.3g}"))
         if row.get(key) is not None]
     return f"{row['run']}: " + ", ".join(parts) if parts else row["run"]
 
@@ -202,6 +216,8 @@ def _lab_done(s: dict, out) -> str:
     env = s.get("envelope") or {}
     if env.get("points", 0) > 1:
         runs += f"; envelope c = {env['c'] / 1e3:.3g} kPa, phi = {env['phi_deg']:.3g} deg"
+    if s.get("size_exponent") is not None:
+        runs += f"; size exponent n_d / m = {s['size_exponent']:.3g}"
     if s.get("fit"):
         runs += f"; P = {s['fit']['eta']:.4g} d^{s['fit']['exponent']:.3g}"
     clumps = f" ({s['n_clumps']} clumps)" if s.get("n_clumps") else ""

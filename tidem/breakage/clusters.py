@@ -46,7 +46,8 @@ from ..lab.crushing import specimen_size
 
 __all__ = ["ClusterTemplate", "compact", "aggregate", "template", "BondLaw", "ClusterSet",
            "add_clusters", "fragments", "breakage", "fragment_sizes", "cluster_packing",
-           "contract_clusters", "rotation", "set_strength", "TEMPLATE_KINDS"]
+           "contract_clusters", "rotation", "set_strength", "TEMPLATE_KINDS", "templates_from_spec",
+           "bond_law_from_spec", "broken_state", "ClusterWatch", "random_box_cluster_sample"]
 
 TEMPLATE_KINDS = ("compact4", "compact5", "ellipse", "polygon")
 
@@ -457,3 +458,112 @@ def contract_clusters(sample, cs: ClusterSet, porosity: float, relax_steps: int 
         w.run(steps=relax_steps)
     sample.servo.update_particles()
     return sample.porosity()
+
+
+# ---------------------------------------------------------------------- from a case
+def templates_from_spec(spec: dict, dim: int, rng) -> list:
+    """The templates of a case's ``cluster`` section (kind, elements, templates,
+    jitter, aspect, vertices): ``templates`` generated ones, or the one compact shape."""
+    options = {"jitter": spec["jitter"], "aspect": spec["aspect"], "vertices": spec["vertices"]}
+    count = spec["templates"] if spec["kind"] in ("ellipse", "polygon") else 1
+    return [template(spec["kind"], dim, n=spec["elements"], rng=rng, **options) for _ in range(count)]
+
+
+def bond_law_from_spec(bond: dict, spec: dict) -> BondLaw:
+    """The :class:`BondLaw` of a case's ``bond`` section for the clusters of ``spec``;
+    an unset ``gap`` bonds the neighbours the jitter moved apart (up to
+    2 j / (1 - j) of the smaller radius, :func:`aggregate`)."""
+    bond = dict(bond)
+    if bond.get("gap") is None:
+        j = spec["jitter"] if spec["kind"] in ("ellipse", "polygon") else 0.0
+        bond["gap"] = 2.5 * j / (1.0 - j) + 1e-6
+    return BondLaw(**bond)
+
+
+def broken_state(world, cs: ClusterSet) -> np.ndarray:
+    """Each particle's state, by id: 0 in an intact cluster, 1 in a fragment of a
+    broken one, 2 an element on its own; 0 outside the clusters."""
+    labels = fragments(world, cs)
+    n = world.n
+    owner = _cluster_of(cs, n)
+    ids = np.flatnonzero(labels >= 0)
+    size = np.bincount(labels[ids], minlength=n)          # elements per fragment
+    nfrag = np.zeros(cs.n, np.int64)
+    for k, m in enumerate(cs.members):
+        nfrag[k] = len(np.unique(labels[m]))
+    out = np.zeros(n)
+    out[ids] = np.where(nfrag[owner[ids]] > 1, 1.0, 0.0)
+    out[ids[size[labels[ids]] == 1]] = 2.0
+    return out
+
+
+class ClusterWatch:
+    """Breakage bookkeeping of a sample's clusters through a test: :meth:`measure`
+    (history columns B_g, broken bonds, fragments), :meth:`broken` (snapshot
+    colouring, :func:`broken_state`) and :meth:`summary` (the counts, B_g and the
+    fragments' grading by mass against the clusters' at the start, on sieves of
+    their sizes)."""
+
+    def __init__(self, world, cs: ClusterSet, sieves=None):
+        from .metrics import sieve_sizes
+
+        self.world, self.cs = world, cs
+        self.sieves = sieve_sizes(0.5 * cs.sizes, d_min=0.25 * float(cs.sizes.min())) \
+            if sieves is None else np.asarray(sieves, float)
+        self.before = fragment_sizes(world, cs, self.sieves)["passing"]
+
+    def measure(self) -> dict:
+        b = breakage(self.world, self.cs)
+        return {"B_g": b["B_g"], "broken_bonds": int(b["broken_bonds"].sum()),
+                "fragments": int(b["fragments"].sum())}
+
+    def broken(self) -> np.ndarray:
+        return broken_state(self.world, self.cs)
+
+    def summary(self) -> dict:
+        b = breakage(self.world, self.cs)
+        f = fragment_sizes(self.world, self.cs, self.sieves)
+        return {"B_g": b["B_g"], "clusters": self.cs.n, "broken_clusters": int(b["broken"].sum()),
+                "bonds": int(b["bonds"].sum()), "broken_bonds": int(b["broken_bonds"].sum()),
+                "fraction_broken_bonds": b["fraction_broken_bonds"],
+                "fragments": int(len(f["mass"])), "loose_elements": int(np.sum(f["elements"] == 1)),
+                "psd": {"sieves": self.sieves, "before": self.before, "after": f["passing"]}}
+
+
+def random_box_cluster_sample(templates: list, law: BondLaw, psd, lo, hi, porosity: float, rng,
+                              material: dict, wall_material: dict | None = None, *,
+                              local_damping: float = 0.7, dt_safety: float = 0.2,
+                              arch: str | None = None, margin: float = 0.5,
+                              contact: str = "linear"):
+    """A box sample of bonded clusters (a :class:`tidem.generate.prep.Sample` with
+    ``clusters``, their :class:`ClusterSet`): ``psd`` gives the clusters'
+    circumscribed radii, :func:`cluster_packing` places them at full size and random
+    orientations in the box ``lo``..``hi`` enlarged about its centre until their
+    circles fit loosely (as :func:`tidem.generate.prep.random_box_clump_sample`),
+    each filled with a template and bonded within by ``law``.  Densify it with
+    :func:`contract_clusters` (clusters cannot grow); the other arguments are
+    :func:`tidem.generate.prep.box_sample`'s."""
+    from ..generate import prep
+    from ..lab.servo import Servo
+    from ..lab.specimen import BoxSpecimen
+
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    dim = len(lo)
+    # the solid fraction of a template's circumscribed circle (sphere), size 1
+    fill = float(np.mean([np.sum(t.radii ** dim) / 0.5 ** dim for t in templates]))
+    c = 0.5 * (lo + hi)
+    k = prep._loose_scale(porosity, dim, fill ** (-1.0 / dim))
+    big_lo, big_hi = c + (lo - c) * k, c + (hi - c) * k
+    placed = cluster_packing(templates, psd, big_lo, big_hi, rng,
+                             porosity=1.0 - (1.0 - porosity) / (k ** dim * fill))
+    n = sum(len(r) for _, r in placed)
+    r_max = max(float(np.max(r)) for _, r in placed)
+    w, name, wname = prep._world(dim, big_lo, big_hi, material, wall_material, local_damping,
+                                 dt_safety, arch, r_max, n, margin, contact)
+    specimen = BoxSpecimen(w, big_lo, big_hi, material=wname)
+    cs = add_clusters(w, placed, material=name, law=law)
+    w.enable_servo()   # before the first run: the step kernel is compiled once
+    sample = prep.Sample(world=w, specimen=specimen, servo=Servo(specimen), material=name,
+                         friction=w.materials[w.material_id(name)]["friction"])
+    sample.clusters = cs
+    return sample

@@ -14,7 +14,7 @@ from .history import HistoryWriter, read_history
 from .jsonable import jsonable
 from .lab_schema import LAB_CASE_SCHEMA, is_lab_case
 from .plots import (
-    plot_calibration_fit, plot_force_displacement, plot_hysteresis, plot_marsal, plot_mohr_circles,
+    plot_calibration_fit, plot_force_displacement, plot_hysteresis, plot_marsal, plot_mohr_circles, plot_survival,
     plot_oedometer, plot_plastic_strain, plot_stress_ratio,
     plot_triaxial, plot_xy,
 )
@@ -34,7 +34,7 @@ __all__ = [
     "HistoryWriter", "read_history", "jsonable", "material_kwargs",
     "plot_xy", "plot_triaxial", "plot_calibration_fit", "plot_stress_ratio", "plot_oedometer",
     "plot_hysteresis", "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement",
-    "plot_marsal",
+    "plot_marsal", "plot_survival",
     "progress", "NullProgress",
     "REQUIRED", "Any", "CaseError", "ListOf", "OneOf", "Open", "Param", "Section", "Union", "Vector",
     "validate", "schema_docs", "set_by_path", "apply_overrides", "deep_merge", "parse_override",

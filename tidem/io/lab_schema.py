@@ -27,9 +27,10 @@ from .schema import (
 __all__ = ["LAB_CASE_SCHEMA", "BREAKAGE", "LAB_TESTS", "OWN_SPECIMENS", "OneOrMany", "Optional",
            "is_lab_case", "TEST_SHAPES"]
 
-LAB_TESTS = ("biaxial", "triaxial", "triaxial_cube", "oedometer", "cyclic_triaxial", "crushing")
+LAB_TESTS = ("biaxial", "triaxial", "triaxial_cube", "oedometer", "cyclic_triaxial", "crushing",
+             "particle_crushing")
 # tests that make their own specimens (no specimen: section)
-OWN_SPECIMENS = ("crushing",)
+OWN_SPECIMENS = ("crushing", "particle_crushing")
 
 # the specimen shapes each test accepts; the first is the default
 TEST_SHAPES = {"biaxial": ("box",), "triaxial": ("cylinder",), "triaxial_cube": ("box",),
@@ -124,6 +125,9 @@ def _unload_before_the_end(values: dict, path: str, ctx: Context) -> None:
 def _specimen_for_the_test(values: dict, path: str, ctx: Context) -> None:
     """Every test but those that make their own specimens needs ``specimen:``."""
     kind, given = values["test"]["type"], values["specimen"] is not None
+    if kind == "particle_crushing" and values["breakage"]["model"] != "frm":
+        raise CaseError("breakage.model", "a particle_crushing test crushes particles that break by "
+                                          "fragment replacement: set breakage.model: frm")
     if kind in OWN_SPECIMENS and given:
         raise CaseError("specimen", f"a {kind} test makes its own specimens (test.sizes, "
                                     "test.cluster); leave specimen out")
@@ -134,7 +138,8 @@ def _specimen_for_the_test(values: dict, path: str, ctx: Context) -> None:
 def _resolve_material_names(values: dict, path: str, ctx: Context) -> None:
     names = [m["name"] for m in values["materials"]]
     if values["specimen"] is None:    # a test with its own specimens names them in test:
-        _name_materials(values["test"], "test", ("material", "platen_material"), names)
+        keys = ("material", "platen_material") if "platen_material" in values["test"] else ("material",)
+        _name_materials(values["test"], "test", keys, names)
         return
     specimen = values["specimen"]
     _name_materials(specimen, "specimen", ("material", "wall_material"), names)
@@ -193,6 +198,43 @@ LAB_ENGINE = Section({
 ANGULAR_SHAPES = {2: ("triangle", "square", "pentagon", "hexagon"),
                   3: ("tetrahedron", "octahedron", "cube")}
 
+# bonded crushable clusters (tidem.breakage.clusters): the crushing test's specimens and
+# the grains of a sample (specimen.grains: {type: cluster})
+def _cluster_fields() -> dict:
+    return {
+        "kind": Param(str, "polygon", choices=("compact4", "compact5", "ellipse", "polygon"),
+                      doc="template: seed 004 Fig. 3's 4- or 5-element shapes, or a packing "
+                          "clipped to an ellipse or a random convex polygon (polyhedron)"),
+        "elements": Param(int, 12, bounds=(2, None), doc="elements of a generated (ellipse, polygon) cluster"),
+        "templates": Param(int, 1, bounds=(1, None),
+                           doc="different generated templates, used in turn (same at every size)"),
+        "jitter": Param(float, 0.1, bounds=(0, Open(0.5)),
+                        doc="element radii shrunk by up to this fraction at random (breaks the "
+                            "lattice's symmetry, so a cluster breaks by its geometry, not by round-off)"),
+        "aspect": Param(float, 1.0, bounds=(1, None), doc="elongation of the ellipse or polygon"),
+        "vertices": Param(int, 7, bounds=(3, None), doc="corners of a polygon (polyhedron: points of its hull)"),
+    }
+
+
+CLUSTER_BOND = Section({
+    "modulus": Param(float, bounds=POSITIVE, unit="Pa",
+                     doc="bond modulus E_b: kn = E_b / (R1 + R2) per unit area"),
+    "tensile_strength": Param(float, bounds=POSITIVE, unit="Pa",
+                              doc="sigma_ref: tensile strength of the bonds of a cluster of size d_ref "
+                                  "(with marsal: the first guess)"),
+    "d_ref": Param(float, 0.05, bounds=POSITIVE, unit="m", doc="reference size of the strength law"),
+    "size_exponent": Param(float, 0.0,
+                           doc="beta of sigma_c = sigma_ref (d / d_ref)^beta (with marsal: found)"),
+    "cohesion_ratio": Param(float, 1.0, bounds=POSITIVE, doc="bond cohesion / tensile strength"),
+    "friction_angle": Param(float, 0.0, bounds=(0, Open(90)), unit="deg", doc="bond friction angle"),
+    "stiffness_ratio": Param(float, 1.0, bounds=POSITIVE, doc="kn / ks of the bonds"),
+    "radius_multiplier": Param(float, 1.0, bounds=POSITIVE, doc="bond radius / smaller element radius"),
+    "gap": Param(float, None, bounds=NON_NEGATIVE,
+                 doc="pairs within this fraction of the smaller radius are bonded; "
+                     "unset = enough for the jitter"),
+}, doc="parallel bonds within each cluster (tidem.breakage.clusters.BondLaw)")
+
+
 GRAINS = Union({
     "elongated": Section({
         "aspect_ratio": Param(float, 2.0, bounds=(1, None), doc="length / width of the clump"),
@@ -211,6 +253,10 @@ GRAINS = Union({
         "seed": Param(int, None, bounds=NON_NEGATIVE, doc="seed of the irregularity"),
     }, doc="a core pebble with pebbles at the vertices of a polygon / polyhedron "
            "(tidem.generate.clumps.angular)"),
+    "cluster": Section({**_cluster_fields(), "bond": CLUSTER_BOND},
+                       doc="crushable grains: clusters of disks (spheres) held by parallel bonds "
+                           "(seed 004 §2.2; tidem.breakage.clusters), turned at random; the psd "
+                           "gives their circumscribed radii"),
 }, default=None, doc="grain shape: unset = disks (2D) / spheres (3D); else rigid clumps of "
                      "pebbles of this template, one per grain, the psd giving their "
                      "equivalent radii (of the disk / sphere of a clump's area / volume)")
@@ -403,37 +449,11 @@ TEST = Union({
                            default=[0.025, 0.05, 0.1],
                            doc="stone sizes d (circumscribed diameters); Marsal's: 2.5, 5 and 10 cm"),
         "per_size": Param(int, 1, bounds=(1, None), doc="clusters crushed at each size"),
-        "cluster": Section({
-            "kind": Param(str, "polygon", choices=("compact4", "compact5", "ellipse", "polygon"),
-                          doc="template: seed 004 Fig. 3's 4- or 5-element shapes, or a packing "
-                              "clipped to an ellipse or a random convex polygon (polyhedron)"),
-            "elements": Param(int, 12, bounds=(2, None), doc="elements of a generated (ellipse, polygon) cluster"),
-            "templates": Param(int, 1, bounds=(1, None),
-                               doc="different generated templates, used in turn (same at every size)"),
-            "jitter": Param(float, 0.1, bounds=(0, Open(0.5)),
-                            doc="element radii shrunk by up to this fraction at random (breaks the "
-                                "lattice's symmetry, so a cluster breaks by its geometry, not by round-off)"),
-            "aspect": Param(float, 1.0, bounds=(1, None), doc="elongation of the ellipse or polygon"),
-            "vertices": Param(int, 7, bounds=(3, None), doc="corners of a polygon (polyhedron: points of its hull)"),
-            "rotate": Param(bool, False, doc="turn every cluster at random (else all alike, as templates)"),
-        }, doc="the clusters (tidem.breakage.clusters)"),
-        "bond": Section({
-            "modulus": Param(float, bounds=POSITIVE, unit="Pa",
-                             doc="bond modulus E_b: kn = E_b / (R1 + R2) per unit area"),
-            "tensile_strength": Param(float, bounds=POSITIVE, unit="Pa",
-                                      doc="sigma_ref: tensile strength of the bonds of a cluster of size d_ref "
-                                          "(with marsal: the first guess)"),
-            "d_ref": Param(float, 0.05, bounds=POSITIVE, unit="m", doc="reference size of the strength law"),
-            "size_exponent": Param(float, 0.0,
-                                   doc="beta of sigma_c = sigma_ref (d / d_ref)^beta (with marsal: found)"),
-            "cohesion_ratio": Param(float, 1.0, bounds=POSITIVE, doc="bond cohesion / tensile strength"),
-            "friction_angle": Param(float, 0.0, bounds=(0, Open(90)), unit="deg", doc="bond friction angle"),
-            "stiffness_ratio": Param(float, 1.0, bounds=POSITIVE, doc="kn / ks of the bonds"),
-            "radius_multiplier": Param(float, 1.0, bounds=POSITIVE, doc="bond radius / smaller element radius"),
-            "gap": Param(float, None, bounds=NON_NEGATIVE,
-                         doc="pairs within this fraction of the smaller radius are bonded; "
-                             "unset = enough for the jitter"),
-        }, doc="parallel bonds within each cluster (tidem.breakage.clusters.BondLaw)"),
+        "cluster": Section({**_cluster_fields(),
+                            "rotate": Param(bool, False, doc="turn every cluster at random (else all "
+                                                             "alike, as templates)")},
+                           doc="the clusters (tidem.breakage.clusters)"),
+        "bond": CLUSTER_BOND,
         "marsal": Section({
             "eta": Param(float, None, bounds=POSITIVE, doc="eta of P = eta d^lambda (P in N, d in m)"),
             "exponent": Param(float, None, bounds=(Open(0), None), doc="lambda (Marsal: 1.2 to 1.8)"),
@@ -461,6 +481,26 @@ TEST = Union({
         "platen_material": Param(str, None, doc="the platens' material; unset = the clusters'"),
     }, doc="single-particle crushing of bonded clusters between platens, with Marsal "
            "calibration (tidem.lab.crushing, tidem.breakage)"),
+    "particle_crushing": Section({
+        "sizes": OneOrMany(Param(float, bounds=POSITIVE), min_items=1, unit="m", default=[0.01, 0.02],
+                           doc="particle diameters; two or more give the size effect"),
+        "per_size": Param(int, 200, bounds=(1, None), doc="particles crushed at each size"),
+        "load_step": Param(float, 0.004, bounds=(Open(0), Open(1)),
+                           doc="rise of q of the smallest particles between two stress checks, as a "
+                               "fraction of their characteristic strength: the resolution of the "
+                               "measured strengths (the platens close at the speed that gives it)"),
+        "max_strain": Param(float, 0.2, bounds=(Open(0), Open(1)),
+                            doc="a station stops after closing this fraction of its height"),
+        "drop": Param(float, 0.3, bounds=(Open(0), Open(1)),
+                      doc="a major drop of a particle's platen load (its crushing load)"),
+        "sample_every": Param(int, 20, bounds=(1, None), doc="steps between load samples"),
+        "remove_fragments": Param(bool, True,
+                                  doc="remove the fragments as soon as they are made (the statistics "
+                                      "are of the parents; kept, they are loaded on and break again)"),
+        "material": Param(str, None, doc="the particles' (and platens') material; unset = the first"),
+    }, dims=(3,), doc="single-particle crushing of many spheres with Weibull fragment replacement "
+                      "(breakage.model: frm): survival curves, Weibull fits and the size effect "
+                      "(tidem.lab.particle_crushing)"),
 }, doc="the lab test")
 
 BREAKAGE = Section({
@@ -498,8 +538,9 @@ BREAKAGE = Section({
 OUTPUT = Section({
     "history_every": Param(int, 200, bounds=(1, None), doc="steps between history rows"),
     "snapshot_every": Param(int, 0, bounds=NON_NEGATIVE, doc="steps between snapshots; 0 = the end of each phase only"),
-    "snapshot_field": Param(str, "speed", choices=("speed", "contacts", "radius", "generation"),
-                            doc="colouring of snapshots (generation: of the fragments, with breakage)"),
+    "snapshot_field": Param(str, "speed", choices=("speed", "contacts", "radius", "generation", "broken"),
+                            doc="colouring of snapshots (generation: of the fragments, with breakage; "
+                                "broken: 0 intact, 1 fragment of a broken cluster, 2 a loose element)"),
     "snapshots": Param(bool, True, doc="write PNG snapshots"),
     "plots": Param(bool, True, doc="write the test's plots (needs matplotlib)"),
 }, doc="what is recorded")

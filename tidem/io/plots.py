@@ -25,7 +25,7 @@ from .atomic import atomic_open
 
 __all__ = ["plot_xy", "plot_triaxial", "plot_calibration_fit", "plot_stress_ratio", "plot_oedometer",
            "plot_hysteresis", "plot_plastic_strain", "plot_mohr_circles", "plot_force_displacement",
-           "plot_marsal"]
+           "plot_marsal", "plot_survival"]
 
 _STRESS_UNITS = {"Pa": 1.0, "kPa": 1e-3, "MPa": 1e-6}
 _BRANCH_COLOURS = {"loading": "C0", "unloading": "C1", "reloading": "C2"}
@@ -351,4 +351,31 @@ def plot_marsal(path: str | os.PathLike, sizes, loads, laws: Mapping[str, tuple]
     if title:
         axes.set_title(title)
     _finish(axes, "stone size d [cm]", "crushing load P [kN]", legend=True)
+    return _save(figure, path)
+
+
+def plot_survival(path: str | os.PathLike, samples: Mapping[str, object],
+                  laws: Mapping[str, Mapping[str, object]] | None = None, *, stress_unit: str = "MPa",
+                  title: str = "", figsize: tuple[float, float] = (6.4, 4.8), dpi: int = 100) -> Path:
+    """Survival probability against strength (Weibull statistics, seed 003 eq. 6):
+    each sample of ``samples`` (label -> strengths [Pa]) as points at the median
+    ranks P_s = 1 - (i - 0.3) / (n + 0.4), and ``laws[label]`` (label -> a curve
+    name -> a function of the strength giving P_s) as lines in the sample's colour,
+    the first solid, the others dotted."""
+    where = "plot_survival"
+    scale = _scale(where, stress_unit)
+    figure, (axes,) = _figure(figsize, dpi)
+    top = max(float(np.max(np.asarray(v, float))) for v in samples.values())
+    span = np.linspace(0.0, 1.05 * top, 200)
+    for k, (label, values) in enumerate(samples.items()):
+        (q,) = _columns(where, f"sample {label!r}", strengths=np.sort(np.asarray(values, float)))
+        n = q.size
+        ps = 1.0 - (np.arange(1, n + 1) - 0.3) / (n + 0.4)
+        colour = f"C{k % 10}"
+        axes.plot(scale * q, ps, "o", ms=3, color=colour, markerfacecolor="none", label=label)
+        for j, (name, law) in enumerate(((laws or {}).get(label) or {}).items()):
+            axes.plot(scale * span, law(span), "-" if j == 0 else ":", color=colour, label=name)
+    if title:
+        axes.set_title(title)
+    _finish(axes, f"strength [{stress_unit}]", "survival probability P_s", legend=True)
     return _save(figure, path)

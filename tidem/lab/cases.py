@@ -42,6 +42,8 @@ from . import measures as M
 __all__ = ["run_lab_case", "write_resolved", "write_summary", "build_sample", "make_test", "plan_runs", "RENAMES", "RUNNER_KEYS",
            "TEST_CLASSES", "COMPRESSION", "class_options", "rate_for_inertial_number"]
 
+# bond strength [Pa] of clusters while the sample is prepared
+UNBREAKABLE = 1.0e30
 # test type -> (module of tidem.lab, class)
 TEST_CLASSES = {"biaxial": ("biaxial", "Biaxial"), "triaxial": ("triaxial", "Triaxial"),
                 "triaxial_cube": ("triaxial", "Triaxial"), "oedometer": ("oedometer", "Oedometer"),
@@ -59,7 +61,7 @@ RESULT_KEYS = {
     "compression": ("q_peak", "eps1_at_q_peak", "sigma1_at_q_peak", "sigma3_at_q_peak",
                     "peak_stress_ratio", "phi_peak_deg", "phi_residual_deg", "psi_deg", "E50",
                     "sigma3_deviation_mean", "sigma3_deviation_max", "love_weber_error_max",
-                    "plastic_strain", "E_ur", "B_m", "B_r", "breakages"),
+                    "plastic_strain", "E_ur", "B_m", "B_g", "B_r", "breakages"),
     "oedometer": ("Es", "Es_unload", "Es_reload", "es_range", "Cc", "Cs", "K0", "all_settled"),
     "cyclic_triaxial": ("q_peak", "q_min", "q_max", "cycles_completed", "E_ur", "eq8", "failed"),
 }
@@ -157,7 +159,18 @@ def build_sample(case: dict, arch: str | None = None):
                "wall_material": wall, "contact": case["materials"][0]["contact"]}
     rng = np.random.default_rng(case["seed"])
     try:
-        if sp["grains"] is not None:
+        if sp["grains"] is not None and sp["grains"]["type"] == "cluster":
+            from ..breakage import clusters as C
+
+            g = sp["grains"]
+            law = C.bond_law_from_spec(g["bond"], g)
+            # made, densified and consolidated uncrushable: the bonds get their strength
+            # when each test starts (watch_clusters), as fragment replacement starts then
+            sample = C.random_box_cluster_sample(
+                C.templates_from_spec(g, dim, rng), law.with_(tensile_strength=UNBREAKABLE), psd,
+                np.zeros(dim), np.asarray(sp["size"], float), porosity, rng, material, **options)
+            sample.cluster_law = law
+        elif sp["grains"] is not None:
             sample = prep.random_box_clump_sample(_template(case), psd, np.zeros(dim),
                                                   np.asarray(sp["size"], float), porosity, rng,
                                                   material, **options)
@@ -187,7 +200,12 @@ def densify(case: dict, sample, porosity: float) -> float:
 
     sp = case["specimen"]
     with prep.recipe_friction(sample.world, sample.material, sp["recipe"], restore=sample.friction):
-        reached = prep.densify(sample, porosity, method=sp["method"], relax_steps=sp["relax_steps"])
+        if getattr(sample, "clusters", None) is not None:   # bonded clusters move whole
+            from ..breakage.clusters import contract_clusters
+
+            reached = contract_clusters(sample, sample.clusters, porosity, relax_steps=sp["relax_steps"])
+        else:
+            reached = prep.densify(sample, porosity, method=sp["method"], relax_steps=sp["relax_steps"])
     sample.growth = 1.0     # nothing is left to grow: the preparation of each run only consolidates
     return reached
 
@@ -216,10 +234,12 @@ def _test_class(kind: str):
         raise CaseError("test.type", f"the {kind} test is not available in this version") from None
 
 
-def rate_for_inertial_number(world, pressure: float, inertial: float) -> float:
+def rate_for_inertial_number(world, pressure: float, inertial: float, d_mean=None) -> float:
     """The strain rate whose inertial number at ``pressure`` is ``inertial``
-    (seed 003 §2.3: I = rate d sqrt(rho / p), d the mean diameter)."""
-    d_mean, density = M.grain_scales(world)     # clumps: equivalent diameters, their volumes
+    (seed 003 §2.3: I = rate d sqrt(rho / p), d the mean diameter; ``d_mean`` given:
+    that of the grains, e.g. bonded clusters)."""
+    d_grains, density = M.grain_scales(world)     # clumps: equivalent diameters, their volumes
+    d_mean = d_grains if d_mean is None else d_mean
     return inertial / M.inertial_number(1.0, d_mean, density, pressure)
 
 
@@ -244,7 +264,9 @@ def make_test(case: dict, sample, run: Run):
     if kind != "oedometer":
         rate = t["strain_rate"]
         if rate == "auto":
-            rate = rate_for_inertial_number(sample.world, run.pressure, t["inertial_number"])
+            cs = getattr(sample, "clusters", None)    # a cluster is one grain
+            rate = rate_for_inertial_number(sample.world, run.pressure, t["inertial_number"],
+                                            None if cs is None else float(np.mean(cs.sizes)))
     try:
         if kind in COMPRESSION:
             test = cls(sample, sigma3=run.pressure, strain_rate=rate, **options)
@@ -287,6 +309,23 @@ def start_breakage(case: dict, sample):
     frm.attach()
     w = sample.world
     return frm, frm.equivalent_radii()[w.active], w.masses[w.active]
+
+
+def watch_clusters(sample, test):
+    """Bonded clusters (``specimen.grains: {type: cluster}``): their breakage
+    bookkeeping from the start of the test (tidem.breakage.clusters.ClusterWatch),
+    its columns in the test's history and its state in the snapshots, the bonds given
+    their strength; None without."""
+    cs = getattr(sample, "clusters", None)
+    if cs is None:
+        return None
+    from ..breakage.clusters import ClusterWatch, set_strength
+
+    set_strength(sample.world, cs, sample.cluster_law)
+    watch = ClusterWatch(sample.world, cs)
+    test.extra_measures.append(watch.measure)
+    sample.world.clusters = watch
+    return watch
 
 
 def breakage_summary(frm, radii0, masses0) -> dict:
@@ -472,6 +511,10 @@ def run_lab_case(case: dict, out_dir, arch: str | None = None, log=None) -> dict
         from .crushing import run_crushing_case
 
         return run_crushing_case(case, out_dir, arch=arch, log=log)
+    if case["test"]["type"] == "particle_crushing":     # single spheres of its own
+        from .particle_crushing import run_particle_crushing_case
+
+        return run_particle_crushing_case(case, out_dir, arch=arch, log=log)
     log = log or (lambda message: None)
     t_start = _time.perf_counter()
     out = Path(out_dir)
@@ -542,6 +585,7 @@ def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: l
     t1, step1 = _time.perf_counter(), w.step_count
     test = make_test(case, sample, run)
     crushing = start_breakage(case, sample)
+    watch = watch_clusters(sample, test)
     try:
         test.run(out / run.label)
     finally:
@@ -550,6 +594,8 @@ def _run_one(case: dict, sample, run: Run, densified: float, out: Path, tests: l
     summary = run_summary(case, test)
     if crushing is not None:
         summary["breakage"] = breakage_summary(*crushing)
+    if watch is not None:
+        summary["breakage"] = watch.summary()
     tests.append(test)
     return {"label": run.label, "folder": run.label, "pressure": run.pressure,
             "consolidation_stress": run.stress, "strain_rate": getattr(test, "strain_rate", None),

@@ -412,7 +412,9 @@ class CrushingTest:
                 total[self.stations[s].members[0]] = 0.5 * (f[t] - f[b])
             return total * self.thickness / self.members
         cf = w.contact_forces(walls=True)
-        spec = self.owner[cf["wall_particle"].astype(np.int64)]
+        pid = cf["wall_particle"].astype(np.int64)
+        # particles added since (fragments of a breakage) belong to no specimen
+        spec = np.where(pid < len(self.owner), self.owner[np.minimum(pid, len(self.owner) - 1)], -1)
         wall = cf["wall"].astype(np.int64)
         fa = cf["wall_force"][:, a]
         top = np.zeros(len(w.wall_specs), bool)
@@ -565,14 +567,8 @@ def _case_batch(case: dict, arch):
     t, dim = case["test"], case["dim"]
     rng = np.random.default_rng(case["seed"])
     cl = t["cluster"]
-    options = {"jitter": cl["jitter"], "aspect": cl["aspect"], "vertices": cl["vertices"]}
-    templates = [C.template(cl["kind"], dim, n=cl["elements"], rng=rng, **options)
-                 for _ in range(cl["templates"] if cl["kind"] in ("ellipse", "polygon") else 1)]
-    bond = dict(t["bond"])
-    if bond["gap"] is None:      # jittered neighbours are up to 2 j / (1 - j) of a radius apart
-        j = cl["jitter"] if cl["kind"] in ("ellipse", "polygon") else 0.0
-        bond["gap"] = 2.5 * j / (1.0 - j) + 1e-6
-    law = C.BondLaw(**bond)
+    templates = C.templates_from_spec(cl, dim, rng)
+    law = C.bond_law_from_spec(t["bond"], cl)
     material = {"name": t["material"], **_material_kwargs(case, t["material"])}
     platen = None if t["platen_material"] is None else \
         {"name": t["platen_material"], **_material_kwargs(case, t["platen_material"])}

@@ -62,6 +62,9 @@ class Phase:
             raise ValueError(f"phase {self.name!r} needs a switch condition (done) or max_steps")
 
 
+SNAPSHOT_FIELDS = ("speed", "contacts", "radius", "generation", "broken")
+
+
 class LabTest:
     """Runs phases on a sample (``sample.world``, ``sample.specimen``, ``sample.servo``).
 
@@ -80,9 +83,9 @@ class LabTest:
         for label, val in (("history_every", history_every), ("check_every", check_every)):
             if not (isinstance(val, (int, np.integer)) and val >= 1):
                 raise ValueError(f"{self.name}: {label} must be a whole number >= 1, got {val}")
-        if snapshot_field not in ("speed", "contacts", "radius", "generation"):
+        if snapshot_field not in SNAPSHOT_FIELDS:
             raise ValueError(f"{self.name}: snapshot_field {snapshot_field!r} is not one of "
-                             "speed, contacts, radius, generation")
+                             f"{', '.join(SNAPSHOT_FIELDS)}")
         self.sample = sample
         self.world = sample.world
         self.specimen = sample.specimen
@@ -95,6 +98,8 @@ class LabTest:
         self.snapshot_field = snapshot_field
         self.snapshots = snapshots
         self.rows: list[dict] = []
+        # more history columns: functions returning a dict (e.g. breakage bookkeeping)
+        self.extra_measures: list[Callable] = []
         self.state: dict = {}
         self.phase: Phase | None = None
         self.phase_index = -1
@@ -203,6 +208,8 @@ class LabTest:
         w = self.world
         row = {"step": w.step_count, "time": w.time, "phase": self.phase_index}
         row.update(self.measure())
+        for extra in self.extra_measures:
+            row.update(extra())
         self.rows.append(row)
         if self.out is not None:
             if self._writer is None:
@@ -223,6 +230,10 @@ class LabTest:
             frm = getattr(w, "frm", None)
             values = np.zeros(w.n) if frm is None else frm.generation[: w.n].astype(float)
             label = "fragment generation"
+        elif self.snapshot_field == "broken":   # bonded clusters (or fragments) that broke
+            src = getattr(w, "clusters", None) or getattr(w, "frm", None)
+            values = np.zeros(w.n) if src is None else np.asarray(src.broken(), float)[: w.n]
+            label = "broken: 0 intact, 1 fragment, 2 loose element"
         else:
             c = w.contacts()
             values = np.bincount(np.concatenate([c["i"], c["j"]]), minlength=w.n).astype(float)
