@@ -29,6 +29,7 @@ import pytest
 
 from tidem.breakage import FragmentReplacement, WeibullStrength, crushing_force
 from tidem.calibrate.fits import fit_weibull
+from tidem.lab.particle_crushing import fragment_remover
 
 # four thousand steps with 800 stress checks and two container growths (each one
 # compiles the kernels again): minutes with a cold cache, so out of the default run
@@ -102,15 +103,7 @@ def crushing():
     w.remove_particles(frags)
     out["mass_total"] = w.masses.sum()
 
-    seen = [len(frm.events)]
-
-    def remove_fragments(world):
-        new = frm.events[seen[0]:]
-        seen[0] = len(frm.events)
-        if new:
-            world.remove_particles(np.concatenate([e["fragments"] for e in new]))
-
-    w.add_callback(remove_fragments, every=CHECK)
+    w.add_callback(fragment_remover(frm), every=CHECK)
     w.run(steps=STEPS - 200)
     out["frm"] = frm
     yield out

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["run_particle_crushing_case", "closing_speed", "size_exponent"]
+__all__ = ["run_particle_crushing_case", "closing_speed", "size_exponent", "fragment_remover"]
 
 
 def closing_speed(load_step: float, strength: float, radius: float, kn: float, dt: float,
@@ -57,8 +57,9 @@ def size_exponent(diameters, sigma0) -> float:
     return float(-np.polyfit(d, s, 1)[0])
 
 
-def _remove_new_fragments(frm):
-    """A World callback: remove the fragments of every breakage since the last call."""
+def fragment_remover(frm):
+    """A World callback (``world.add_callback(fragment_remover(frm), every=...)``) that
+    removes the fragments of every breakage of ``frm`` since its last call."""
     seen = [len(frm.events)]
 
     def remove(world):
@@ -132,7 +133,7 @@ def run_particle_crushing_case(case: dict, out_dir, arch: str | None = None, log
             raise CaseError("breakage", str(exc)) from None
         frm.attach()
         if t["remove_fragments"]:
-            w.add_callback(_remove_new_fragments(frm), every=b["check_every"])
+            w.add_callback(fragment_remover(frm), every=b["check_every"])
         log(f"{case['name']}: crushing {len(radii)} spheres at d = "
             f"{', '.join(f'{1e3 * d:g}' for d in sizes)} mm")
         crushing = test.run(out / "crushing", plot=False)
