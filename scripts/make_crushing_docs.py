@@ -55,14 +55,14 @@ def marsal(img: Path, smoke: bool, tmp: Path):
     (img / "results.json").write_text(json.dumps(record, indent=2) + "\n")
 
 
-def weibull(img: Path, smoke: bool, tmp: Path):
+def weibull(img: Path, smoke: bool, tmp: Path, overrides=()):
     name = "crushing_frm_3d"
     print(f"{name} ...", flush=True)
     out = tmp / name
-    s = run_case(name, out, smoke=smoke)
+    s = run_case(name, out, smoke=smoke, overrides=overrides)
     for fig in ("survival.png", "force_displacement.png"):
         shutil.copyfile(out / fig, img / f"weibull_{fig}")
-    record = {"case": name, "smoke": smoke, "results": s["results"],
+    record = {"case": name, "smoke": smoke, "overrides": list(overrides), "results": s["results"],
               "size_exponent": s["size_exponent"], "weibull_input": s["weibull_input"],
               "load_step": s["load_step"], "n_particles": s["n_particles"], "steps": s["steps"],
               "wall_seconds": s["wall_seconds"]}
@@ -72,11 +72,11 @@ def weibull(img: Path, smoke: bool, tmp: Path):
     print(f"  size exponent {s['size_exponent']:.3f}, {s['wall_seconds']:.0f} s", flush=True)
 
 
-def biaxial(img: Path, smoke: bool, tmp: Path):
+def biaxial(img: Path, smoke: bool, tmp: Path, overrides=()):
     name = "biaxial_clusters_2d"
     print(f"{name} ...", flush=True)
     out = tmp / name
-    s = run_case(name, out, smoke=smoke)
+    s = run_case(name, out, smoke=smoke, overrides=overrides)
     shutil.copyfile(out / "q_eps1.png", img / "biaxial_clusters_q_eps1.png")
     curves, grading = {}, {}
     for run in s["runs"]:
@@ -96,11 +96,11 @@ def biaxial(img: Path, smoke: bool, tmp: Path):
                 title=f"{name}: clusters broken through the shear")
     first = next(iter(grading.values()))
     tio.plot_xy(img / "biaxial_clusters_psd.png", 1e3 * np.asarray(first["sieves"]),
-                {"before the shear": first["before"],
+                {"intact (the start of the test)": first["before"],
                  **{f"after, {k}": v["after"] for k, v in grading.items()}},
                 xlabel="fragment size [mm]", ylabel="mass fraction passing", logx=True,
                 title=f"{name}: grading of the fragments")
-    record = {"case": name, "smoke": smoke, "results": s["results"],
+    record = {"case": name, "smoke": smoke, "overrides": list(overrides), "results": s["results"],
               "breakage": {r["label"]: {k: v for k, v in r["summary"]["breakage"].items() if k != "psd"}
                            for r in s["runs"]},
               "n_particles": s["n_particles"], "steps": s["steps"], "wall_seconds": s["wall_seconds"]}
@@ -114,12 +114,17 @@ def main(argv=None) -> int:
     ap.add_argument("what", nargs="*", choices=("marsal", "weibull", "biaxial"), default=["marsal"],
                     help="which case's figures (default: marsal)")
     ap.add_argument("--smoke", action="store_true", help="the smoke versions")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="case overrides of the weibull and biaxial runs, as for tidem run")
     a = ap.parse_args(argv)
     img = DOCS / "img"
     img.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         for what in a.what or ["marsal"]:
-            {"marsal": marsal, "weibull": weibull, "biaxial": biaxial}[what](img, a.smoke, Path(tmp))
+            if what == "marsal":
+                marsal(img, a.smoke, Path(tmp))
+            else:
+                {"weibull": weibull, "biaxial": biaxial}[what](img, a.smoke, Path(tmp), a.overrides)
     return 0
 
 

@@ -1,4 +1,4 @@
-# Biaxial compression of crushable grains (2D, unit thickness): about 220 clusters of
+# Biaxial compression of crushable grains (2D, unit thickness): about 300 clusters of
 # 7 disks held by parallel bonds (seed 004 §2.2: "an aggregate of several disks bound
 # by breakable parallel bonds"; tidem.breakage.clusters), cut from a dense packing by
 # random convex polygons, their circumscribed diameters uniform in 4-6 mm
