@@ -11,7 +11,12 @@ A sphere of radius R held between two fixed platens (each overlapping it by
 * ``growth="free"``: the tangent fragments have no room, so none grows, no
   overlap is made (the fragments stay tangent, inside the parent's sphere, so
   no deeper in the platens than the parent was) and nothing moves;
-* both ways the fragments hold the parent's mass (1e-12, relative) and a
+* ``growth="capped"`` (growth_overlap 0.02): each of the four stages may add up to
+  0.02 of a fragment's radius beyond half its gap to the nearest neighbour, so every
+  fragment grows (the first stage at least), never beyond s, and no overlap exceeds
+  0.02 (r_i + r_j) (each stage adds at most that and takes half the nearest's off);
+  the set stays near the parent;
+* every way the fragments hold the parent's mass (1e-12, relative) and a
   fragment's strength is scaled by (r_mass / r)^2 (its Bagi stress, eq. 4, over
   its own volume: 1 when grown to its mass).
 """
@@ -58,7 +63,7 @@ def _crush(growth):
 
 @pytest.fixture(scope="module")
 def runs():
-    out = {g: _crush(g) for g in ("full", "free")}
+    out = {g: _crush(g) for g in ("full", "free", "capped")}
     yield out
     for c in out.values():
         c["world"].destroy()
@@ -90,3 +95,21 @@ def test_free_growth_makes_no_overlap(runs):
     assert c["world"].masses[c["ids"]].sum() == pytest.approx(c["m0"], rel=1e-12)
     # breaking force of the rock piece of the fragment's mass: strength x (r_mass / r)^2 = s^2
     assert c["frm"].strength[c["ids"]] == pytest.approx(s ** 2 * c["strength0"], rel=1e-12)
+
+
+def test_capped_growth_grows_a_little_and_overlaps_little(runs):
+    c = runs["capped"]
+    _, unit_r = apollonian.fragment_set(3)
+    s = apollonian.expansion_factor(unit_r, 3)
+    r0 = np.sort(R * unit_r)
+    r = np.sort(c["r"])
+    # every fragment grew (the first stage has 0.02 r of room at least), none beyond its mass
+    assert np.all(r > r0 * 1.01) and np.all(r <= r0 * s * (1 + 1e-9))
+    # a stage brings two neighbours at most 0.02 (r_i + r_j) closer than the nearest's
+    # overlap halves: every overlap stays under 0.02 x 2 x the largest radius grown
+    assert 0 < c["overlaps"].max() < 0.02 * 2 * 0.4641 * s * R * 1.1
+    assert np.max(np.linalg.norm(c["x"], axis=1) + c["r"]) < 1.1 * R
+    assert c["world"].masses[c["ids"]].sum() == pytest.approx(c["m0"], rel=1e-12)
+    # the rock piece's breaking force: strength x (r_mass / r)^2, between 1 and s^2
+    ratio = c["frm"].strength[c["ids"]] / c["strength0"]
+    assert np.all(ratio > 1.0) and np.all(ratio < s ** 2)

@@ -50,7 +50,12 @@ keeps the breaking force of the rock piece of that mass: its Bagi stress
 (eq. 4) over its smaller volume is (r_mass / r)^(dim - 1) times that of the
 rock piece under the same forces, so its strength is scaled by that factor.
 ``growth="full"`` grows every fragment to the size of its mass whatever it
-overlaps (seed 003 read literally).
+overlaps (seed 003 read literally).  The tangent set leaves a fragment no free
+space (each touches a sibling), so ``free`` grows none unless the set is pulled
+apart; ``growth="capped"`` lets each stage grow a fragment into half the gap to its
+nearest neighbour plus ``growth_overlap`` of its radius (an overlap of up to about
+twice that with the nearest, which the relaxation between stages pushes apart),
+never beyond the size of its mass: more stages (``expand_stages``) let it go further.
 
 >>> frm = FragmentReplacement(world, WeibullStrength(m=2.65, sigma0=12e6, d0=0.028),
 ...                           d_min=0.008, check_every=50)
@@ -70,7 +75,7 @@ from ..core.state import CLUMP_MEMBER, FIXED, INACTIVE, VELOCITY
 from ..core.walls import wall_contact
 from . import apollonian
 
-GROWTH_MODES = ("free", "full")
+GROWTH_MODES = ("free", "capped", "full")
 
 __all__ = ["WeibullStrength", "ParticleStress", "FragmentReplacement", "octahedral_shear_stress",
            "crushing_force"]
@@ -354,7 +359,8 @@ class FragmentReplacement:
     make room for at :meth:`attach`, as a multiple of the particle count (more
     is added by doubling when needed; each growth compiles the kernels again).
     ``central``: 2D, add the small central gap disk to the set.  ``growth``:
-    "free" (fragments grow into the free space only) or "full" (to the size of
+    "free" (fragments grow into the free space only), "capped" (into it plus
+    ``growth_overlap`` of their radius per stage) or "full" (to the size of
     their mass whatever they overlap); see the module's doc.
     """
 
@@ -362,7 +368,7 @@ class FragmentReplacement:
                  check_every: int = 50, expand_stages: int = 4, expand_interval: int = 20,
                  relax_steps: int = 100, clamp_speed: float | None = None, materials=None,
                  seed: int = 0, reserve: float = 2.0, central: bool = False,
-                 growth: str = "free"):
+                 growth: str = "free", growth_overlap: float = 0.02):
         if isinstance(strength, dict):
             strength = WeibullStrength(**strength)
         self.strength_law = strength or WeibullStrength()
@@ -379,7 +385,10 @@ class FragmentReplacement:
             raise ValueError(f"breakage: reserve must be >= 1, got {reserve}")
         if growth not in GROWTH_MODES:
             raise ValueError(f"breakage: growth {growth!r} is not one of {', '.join(GROWTH_MODES)}")
+        if not growth_overlap >= 0:
+            raise ValueError(f"breakage: growth_overlap must be >= 0, got {growth_overlap}")
         self.growth_mode = growth
+        self.growth_overlap = float(growth_overlap)
         self.world = world
         self.d_min = float(d_min)
         self.check_every = int(check_every)
@@ -579,9 +588,12 @@ class FragmentReplacement:
             return
         g.stage += 1
         target = g.r0 + (g.r1 - g.r0) * g.stage / self.expand_stages
-        if self.growth_mode == "free":
+        if self.growth_mode in ("free", "capped"):
             now = w.radii[g.ids]
-            target = np.maximum(now, np.minimum(target, now + 0.5 * np.maximum(self._gaps(g.ids), 0.0)))
+            room = 0.5 * self._gaps(g.ids)
+            if self.growth_mode == "capped":     # up to this overlap with the nearest, per stage
+                room = room + self.growth_overlap * now
+            target = np.maximum(now, np.minimum(target, now + np.maximum(room, 0.0)))
         w.set_radii(target, ids=g.ids, keep_mass=True)
         if g.stage == self.expand_stages:
             g.relaxing = True

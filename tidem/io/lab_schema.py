@@ -521,10 +521,14 @@ BREAKAGE = Section({
     "expand_stages": Param(int, 4, bounds=(1, None),
                            doc="stages in which the fragments grow towards the size of their mass (seed 003: 4)"),
     "expand_interval": Param(int, 20, bounds=(1, None), doc="time steps between growth stages"),
-    "growth": Param(str, "free", choices=("free", "full"),
+    "growth": Param(str, "free", choices=("free", "capped", "full"),
                     doc="free: each stage grows a fragment into the free space around it only (no new "
                         "overlap; the parent's mass is carried whatever size it reaches); full: to the "
-                        "size of its mass whatever it overlaps (tidem.breakage.frm)"),
+                        "size of its mass whatever it overlaps; capped: into the free space plus "
+                        "growth_overlap of its radius per stage (tidem.breakage.frm)"),
+    "growth_overlap": Param(float, 0.02, bounds=NON_NEGATIVE,
+                            doc="growth: capped: the overlap a stage may add, as a fraction of the "
+                                "fragment's radius"),
     "relax_steps": Param(int, 100, bounds=NON_NEGATIVE,
                          doc="time steps of relaxation after the last stage, before the velocity clamp"),
     "clamp_speed": Param(float, None, bounds=POSITIVE, unit="m/s",

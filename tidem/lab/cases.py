@@ -301,7 +301,7 @@ def start_breakage(case: dict, sample):
                 d_min=b["d_min"], check_every=b["check_every"], expand_stages=b["expand_stages"],
                 expand_interval=b["expand_interval"], relax_steps=b["relax_steps"],
                 clamp_speed=b["clamp_speed"], materials=[sample.material], seed=case["seed"],
-                reserve=b["reserve"], growth=b["growth"])
+                reserve=b["reserve"], growth=b["growth"], growth_overlap=b["growth_overlap"])
         except ValueError as exc:
             raise CaseError("breakage", str(exc)) from None
         sample.fragment_replacement = frm

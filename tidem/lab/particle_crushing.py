@@ -128,7 +128,8 @@ def run_particle_crushing_case(case: dict, out_dir, arch: str | None = None, log
                 w, law, d_min=b["d_min"], check_every=b["check_every"],
                 expand_stages=b["expand_stages"], expand_interval=b["expand_interval"],
                 relax_steps=b["relax_steps"], clamp_speed=b["clamp_speed"], materials=[name],
-                seed=case["seed"], reserve=b["reserve"], growth=b["growth"])
+                seed=case["seed"], reserve=b["reserve"], growth=b["growth"],
+                growth_overlap=b["growth_overlap"])
         except ValueError as exc:
             raise CaseError("breakage", str(exc)) from None
         frm.attach()
