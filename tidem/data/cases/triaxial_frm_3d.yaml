@@ -7,7 +7,8 @@
 # the room around them lets them (breakage.growth: free; `full` grows them to it
 # whatever they overlap, which loosens the sample; `capped` into the free space plus
 # breakage.growth_overlap of their radius per stage: docs/breakage/frm.md, "Growth").
-# The characteristic strength is scaled to the cell's pressures (0.6 MPa at 3 mm, where seed 003 has 12 MPa at 28 mm for 0.5-2 MPa);
+# The characteristic strength is scaled to the cell's pressures (0.6 MPa at 3 mm,
+# where seed 003 has 12 MPa at 28 mm for 0.5-2 MPa);
 # spheres under 2.4 mm do not break (seed 003: 8 mm), which bounds how small the
 # fragments get (and the time step with them).  At 100 and 300 kPa; each run's
 # summary gives the breakages and Marsal's B_m (seed 003 eq. 11), Hardin's B_r
