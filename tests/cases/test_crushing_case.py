@@ -156,11 +156,14 @@ def test_clusters_smoke_run_keeps_the_breakage_bookkeeping(tmp_path, capsys):
         b = run_["summary"]["breakage"]
         assert b["B_g"] == row["B_g"] == pytest.approx(h["B_g"][-1])
         assert 0 <= b["broken_clusters"] <= b["clusters"] and b["fragments"] >= b["clusters"]
-        # the fragments' grading: all mass passes the largest sieve, and breakage only
-        # moves mass to finer sizes (the curve after lies on or above the one before)
+        # the fragments' grading: all mass passes the largest sieve, and breakage moves
+        # mass to finer sizes: the curve after is above the one before on the whole; at a
+        # sieve it may fall by about one cluster's mass (a fragment's circumscribed
+        # diameter is about its own centroid, which moves when it loses an element)
         psd = b["psd"]
-        assert psd["before"][-1] == pytest.approx(1.0) and psd["after"][-1] == pytest.approx(1.0)
-        assert np.all(np.asarray(psd["after"]) >= np.asarray(psd["before"]) - 1e-12)
+        before, after = np.asarray(psd["before"]), np.asarray(psd["after"])
+        assert before[-1] == pytest.approx(1.0) and after[-1] == pytest.approx(1.0)
+        assert np.sum(after) >= np.sum(before) and np.all(after >= before - 0.05)
         bg.append(row["B_g"])
         snaps = sorted((tmp_path / run_["folder"] / "snapshots").glob("snap_*_shear.png"))
         with Image.open(snaps[-1]) as image:

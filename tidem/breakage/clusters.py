@@ -501,14 +501,17 @@ class ClusterWatch:
     """Breakage bookkeeping of a sample's clusters through a test: :meth:`measure`
     (history columns B_g, broken bonds, fragments), :meth:`broken` (snapshot
     colouring, :func:`broken_state`) and :meth:`summary` (the counts, B_g and the
-    fragments' grading by mass against the clusters' at the start, on sieves of
-    their sizes)."""
+    fragments' grading by mass against the clusters' at the start, on sieves from a
+    quarter of the smallest cluster's size to 5 % above the largest's)."""
 
     def __init__(self, world, cs: ClusterSet, sieves=None):
         from .metrics import sieve_sizes
 
         self.world, self.cs = world, cs
-        self.sieves = sieve_sizes(0.5 * cs.sizes, d_min=0.25 * float(cs.sizes.min())) \
+        now = fragment_sizes(world, cs)["size"]
+        # the top sieve 5 % above the largest cluster now: it still holds the clusters as
+        # they deform (a bonded cluster's size changes a little under load)
+        self.sieves = sieve_sizes(0.5 * 1.05 * now, d_min=0.25 * float(cs.sizes.min())) \
             if sieves is None else np.asarray(sieves, float)
         self.before = fragment_sizes(world, cs, self.sieves)["passing"]
 
