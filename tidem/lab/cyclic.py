@@ -23,8 +23,8 @@ The axial load is stress-controlled: the top platen is servoed (seed 001 eq. 9-1
 to sigma1 = P + q_target, the bottom platen stays, and q_target follows the
 programme: it ramps linearly to the next reversal over ``half_cycle_steps`` steps
 (0: it jumps, and the servo's speed cap, seed 003's inertial number, sets the
-pace), and the load reverses once the platen holds the reversal stress within
-``tol`` for ``hold_checks`` checks.  Cycle N is a loading from q_min (q = 0 for
+pace), and the load reverses once both platens hold the reversal stress within
+``tol`` for ``hold_checks`` checks (the sample in axial equilibrium).  Cycle N is a loading from q_min (q = 0 for
 the first) to q_max and the unloading back (seed 003 Fig. 7a: A, C, D); the
 reversal at the end of an unloading is recorded as the first row of the next
 cycle, so each cycle's span (:func:`tidem.calibrate.fits.cyclic_measures`) ends
@@ -74,6 +74,9 @@ class Cyclic(Triaxial):
     1e-4, with ``reference`` passed on to it, e.g. ``{"post_peak_strain": 0.02}``).
     ``q_min``/``q_max`` override the S_L/U_a programme.  ``max_strain``: the test
     stops (failed) if the axial strain passes it (q_max above what the sample carries).
+    ``damping_reference``: while cycling, local damping acts on the velocity relative
+    to the walls' affine field, as in the monotonic tests (False: on the absolute
+    velocity, whose drag held the bottom platen up to 11 % of q_max below the top).
     """
 
     name = "cyclic"
@@ -88,7 +91,7 @@ class Cyclic(Triaxial):
                  consolidation_steps: int = 200_000, history_every: int = 200,
                  check_every: int = 50, snapshot_every: int | None = None,
                  snapshot_field: str = "speed", servo_cap: float | None = None,
-                 plot: bool = True):
+                 plot: bool = True, damping_reference: bool = True):
         if not pressure > 0:
             raise ValueError(f"cyclic: pressure must be > 0, got {pressure}")
         if not (isinstance(cycles, (int, np.integer)) and cycles >= 1):
@@ -112,7 +115,7 @@ class Cyclic(Triaxial):
                          tol=tol, consolidation_steps=consolidation_steps,
                          history_every=history_every, check_every=check_every,
                          snapshot_every=snapshot_every, snapshot_field=snapshot_field,
-                         servo_cap=servo_cap, plot=plot)
+                         servo_cap=servo_cap, plot=plot, damping_reference=damping_reference)
         self.pressure = float(pressure)
         self.stress_level = float(stress_level)
         self.amplitude = float(amplitude)
@@ -132,6 +135,7 @@ class Cyclic(Triaxial):
             yield consolidation_phase(self.pressure, tol=self.tol,
                                       max_steps=self.consolidation_steps)
         yield Phase("cyclic", enter=self._start_cycling, each=self._drive, done=self._cycling_done,
+                    leave=self._end_shear,
                     info={"pressure": self.pressure, "stress_level": self.stress_level,
                           "amplitude": self.amplitude, "cycles": self.cycles})
 
@@ -168,12 +172,15 @@ class Cyclic(Triaxial):
         servo.control(self.top, self.pressure, cap=self.servo_cap)
         self.state.update(cycle=1, loading=True, q_from=0.0, q_to=self.q_range[1], q_target=0.0,
                           half_start=self.world.step_count, within=0, failed=False, completed=0,
-                          cyclic_phase=self.phase_index, reversals=[])
+                          cyclic_phase=self.phase_index, reversals=[], bounds=None)
         self.record()           # A of the first cycle: q = 0, eps1 = 0
 
     def _drive(self, test):
-        """Move q_target along the ramp and send it to the top platen's servo."""
+        """Move q_target along the ramp and send it to the top platen's servo; damp
+        relative to the walls' affine field, as the monotonic tests do."""
         st = self.state
+        if self.damping_reference:
+            self._follow_deformation()
         if self.half_cycle_steps > 0:
             f = min(1.0, (self.world.step_count - st["half_start"]) / self.half_cycle_steps)
         else:
@@ -186,7 +193,9 @@ class Cyclic(Triaxial):
         sp, servo = self.specimen, self.servo
         lengths = sp.lengths()
         areas = sp.areas(lengths)
-        sigma_top = servo.stress(self.top, servo.forces(), areas)
+        forces = servo.forces()
+        sigma_top = servo.stress(self.top, forces, areas)
+        sigma_bottom = servo.stress(self.bottom, forces, areas)
         eps1 = float(M.engineering_strain(sp.axial_length(lengths), sp.axial_length(self.lengths0)))
         if eps1 >= self.max_strain:
             st.update(failed=True, why=f"axial strain reached max_strain = {self.max_strain} "
@@ -197,7 +206,10 @@ class Cyclic(Triaxial):
                                 f"Pa in {self.half_cycle_limit} steps")
         target = self.pressure + st["q_to"]
         on_ramp_end = st["q_target"] == st["q_to"]
-        ok = on_ramp_end and abs(sigma_top - target) <= self.tol * target
+        # both platens: the servoed top reaches the target first and the bottom only once
+        # the sample is in axial equilibrium (measured: 9-12 % of q_max lower when the load
+        # reversed on the top alone); q and seed 003's programme are that equilibrium's
+        ok = on_ramp_end and all(abs(s - target) <= self.tol * target for s in (sigma_top, sigma_bottom))
         st["within"] = st["within"] + 1 if ok else 0
         if st["within"] < self.hold_checks:
             return False
