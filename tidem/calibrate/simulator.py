@@ -249,9 +249,13 @@ def _set_materials(case: dict, sample) -> None:
         use_membrane(sample, case["test"]["membrane"])
 
 
-def run_compression_curves(case: dict, reference: dict | None = None, arch: str | None = None) -> dict:
+def run_compression_curves(case: dict, reference: dict | None = None, arch: str | None = None,
+                           crushable: bool = False) -> dict:
     """The shearing curves (eps1, q, eps_v; compression positive, from the start
     of shearing) of a resolved compression case, one per confining pressure.
+    ``crushable``: the case's ``breakage:`` section acts while shearing (the lab
+    runner's order: consolidated unbreakable, then the breakage attached for the
+    test), and each curve also gives its number of breakages.
 
     The sample is the one ``reference`` makes (default: ``case``), densified with
     the reference's material; the case's own materials are set before each
@@ -268,10 +272,18 @@ def run_compression_curves(case: dict, reference: dict | None = None, arch: str 
         LC.consolidate(case, sample, run.stress, densified)
         test = LC.make_test(case, sample, run)
         test.snapshots = False
-        test.run(None)
+        crushing = LC.start_breakage(case, sample) if crushable else None
+        try:
+            test.run(None)
+        finally:
+            if crushing is not None:
+                crushing[0].detach()
         rows = LC._shear_rows(test)        # the lab runner's own cut of the shearing rows
-        curves.append({"sigma3": float(run.pressure),
-                       **{key: np.asarray(rows[key], float).tolist() for key in ("eps1", "q", "eps_v")},
-                       "sigma3_measured": np.asarray(rows["sigma3"], float).tolist()})
+        curve = {"sigma3": float(run.pressure),
+                 **{key: np.asarray(rows[key], float).tolist() for key in ("eps1", "q", "eps_v")},
+                 "sigma3_measured": np.asarray(rows["sigma3"], float).tolist()}
+        if crushing is not None:
+            curve["breakages"] = len(crushing[0].events)
+        curves.append(curve)
     return {"curves": curves, "n_particles": int(sample.world.n),
             "seconds": round(time.perf_counter() - t0, 3)}

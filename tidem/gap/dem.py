@@ -12,13 +12,10 @@ sample the case's own preparation makes.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
-import numpy as np
-
-from ..calibrate.simulator import LabSimulator, _preparation_case, _set_materials, apply_parameters, \
-    prepared_sample
+from ..calibrate.simulator import LabSimulator, _preparation_case, apply_parameters, \
+    run_compression_curves
 
 __all__ = ["CrushableLabSimulator", "SIGMA0"]
 
@@ -41,33 +38,6 @@ class CrushableLabSimulator(LabSimulator):
         reference = _preparation_case(self.case, packing)
         if self.pressures is not None:
             case["test"]["sigma3"] = list(self.pressures)
-        return _crushable_curves(case, reference, self.arch)
+        return run_compression_curves(case, reference, self.arch, crushable=True)
 
 
-def _crushable_curves(case: dict, reference: dict, arch) -> dict:
-    """:func:`tidem.calibrate.simulator.run_compression_curves` with the particles
-    crushable during shearing (the lab runner's order: consolidate unbreakable, then
-    attach the fragment replacement for the test); each curve also gives its breakages."""
-    from ..lab import cases as LC
-
-    t0 = time.perf_counter()
-    sample, saved, densified = prepared_sample(reference, arch)
-    curves = []
-    for run in LC.plan_runs(case):
-        sample.restore(saved)
-        _set_materials(case, sample)
-        LC.consolidate(case, sample, run.stress, densified)
-        test = LC.make_test(case, sample, run)
-        test.snapshots = False
-        crushing = LC.start_breakage(case, sample)
-        try:
-            test.run(None)
-        finally:
-            crushing[0].detach()
-        rows = LC._shear_rows(test)
-        curves.append({"sigma3": float(run.pressure),
-                       **{key: np.asarray(rows[key], float).tolist() for key in ("eps1", "q", "eps_v")},
-                       "sigma3_measured": np.asarray(rows["sigma3"], float).tolist(),
-                       "breakages": len(crushing[0].events)})
-    return {"curves": curves, "n_particles": int(sample.world.n),
-            "seconds": round(time.perf_counter() - t0, 3)}
