@@ -283,6 +283,23 @@ def make_test(case: dict, sample, run: Run):
 
 
 # ---------------------------------------------------------------------- breakage
+def fragment_replacement(world, breakage: dict, material: str, seed: int):
+    """The fragment replacement (not attached) of a resolved ``breakage:`` section for
+    the particles of ``material``; a bad value is a one-line case error."""
+    from ..breakage import FragmentReplacement, WeibullStrength
+
+    b = breakage
+    try:
+        return FragmentReplacement(
+            world, WeibullStrength(m=b["m"], sigma0=b["sigma0"], d0=b["d0"], n_d=b["n_d"]),
+            d_min=b["d_min"], check_every=b["check_every"], expand_stages=b["expand_stages"],
+            expand_interval=b["expand_interval"], relax_steps=b["relax_steps"],
+            clamp_speed=b["clamp_speed"], materials=[material], seed=seed,
+            reserve=b["reserve"], growth=b["growth"], growth_overlap=b["growth_overlap"])
+    except ValueError as exc:
+        raise CaseError("breakage", str(exc)) from None
+
+
 def start_breakage(case: dict, sample):
     """Crushable particles for one run (``breakage.model: frm``): the fragment
     replacement of the sample's World attached (kept on the sample and reset, so
@@ -291,19 +308,9 @@ def start_breakage(case: dict, sample):
     b = case.get("breakage") or {}
     if b.get("model", "none") != "frm":
         return None
-    from ..breakage import FragmentReplacement, WeibullStrength
-
     frm = getattr(sample, "fragment_replacement", None)
     if frm is None:
-        try:
-            frm = FragmentReplacement(
-                sample.world, WeibullStrength(m=b["m"], sigma0=b["sigma0"], d0=b["d0"], n_d=b["n_d"]),
-                d_min=b["d_min"], check_every=b["check_every"], expand_stages=b["expand_stages"],
-                expand_interval=b["expand_interval"], relax_steps=b["relax_steps"],
-                clamp_speed=b["clamp_speed"], materials=[sample.material], seed=case["seed"],
-                reserve=b["reserve"], growth=b["growth"], growth_overlap=b["growth_overlap"])
-        except ValueError as exc:
-            raise CaseError("breakage", str(exc)) from None
+        frm = fragment_replacement(sample.world, b, sample.material, case["seed"])
         sample.fragment_replacement = frm
     frm.reset()
     frm.attach()

@@ -74,14 +74,13 @@ def run_particle_crushing_case(case: dict, out_dir, arch: str | None = None, log
     """Run a resolved ``particle_crushing`` case and write its outputs in ``out_dir``
     (the module's doc); returns the summary."""
     from .. import __version__
-    from .. import io as tio
-    from ..breakage import FragmentReplacement, WeibullStrength
+    from ..breakage import WeibullStrength
     from ..breakage.apollonian import fragment_set
     from ..breakage.frm import crushing_force
     from ..calibrate.fits import fit_weibull
     from ..core import World
     from ..io import CaseError
-    from .cases import _has_matplotlib, _material_kwargs, write_resolved, write_summary
+    from .cases import _has_matplotlib, _material_kwargs, fragment_replacement, write_resolved, write_summary
     from .crushing import CrushingTest, PeakDrop, arrange
 
     log = log or (lambda message: None)
@@ -123,15 +122,7 @@ def run_particle_crushing_case(case: dict, out_dir, arch: str | None = None, log
         if t["remove_fragments"]:
             # the fragments may not grow into the free space of their removed siblings
             b = {**b, "growth": "full"}
-        try:
-            frm = FragmentReplacement(
-                w, law, d_min=b["d_min"], check_every=b["check_every"],
-                expand_stages=b["expand_stages"], expand_interval=b["expand_interval"],
-                relax_steps=b["relax_steps"], clamp_speed=b["clamp_speed"], materials=[name],
-                seed=case["seed"], reserve=b["reserve"], growth=b["growth"],
-                growth_overlap=b["growth_overlap"])
-        except ValueError as exc:
-            raise CaseError("breakage", str(exc)) from None
+        frm = fragment_replacement(w, b, name, case["seed"])
         frm.attach()
         if t["remove_fragments"]:
             w.add_callback(fragment_remover(frm), every=b["check_every"])
