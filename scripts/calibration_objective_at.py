@@ -62,7 +62,8 @@ def main():
     case = load_calibrate_case(resolve_calibrate_case(a.case), a.overrides)
     d = case["data"]
     curves = select_curves(read_curves(d["file"], d["units"]), d["pressures"], d["max_strain"], d["file"])
-    sim = LabSimulator(prepare_lab_case(case["lab"], curves), replicates=case["replicates"])
+    sim = LabSimulator(prepare_lab_case(case["lab"], curves), replicates=case["replicates"],
+                       preparation=case["preparation"])
     cache, executor = PointCache(a.cache), SerialExecutor()
     run = lambda values: simulate_points(sim, [values], executor, cache, progress=False)[0]
     sets = [json.loads(text) for text in a.values]

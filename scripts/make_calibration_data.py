@@ -32,7 +32,7 @@ def main():
     case = load_calibrate_case(resolve_calibrate_case(a.case))
     values = json.loads(a.values)
     k = case["replicates"]     # the mean over the case's packings, as the calibration simulates
-    result = LabSimulator(case["lab"], replicates=k)(values)
+    result = LabSimulator(case["lab"], replicates=k, preparation=case["preparation"])(values)
     curves = [Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]), np.asarray(c["eps_v"]))
               for c in result["curves"]]
     comment = (f"made by scripts/make_calibration_data.py from the lab case of {case['name']} at "

@@ -49,7 +49,8 @@ def _biaxial(case: dict, out: Path, log) -> dict:
     lab = dict(case["lab"], test=dict(case["lab"]["test"], max_strain=case["data"]["max_strain"]))
     log(f"biaxial test at kn {TRUE_MATERIAL['kn']:g}, ks/kn {TRUE_MATERIAL['ks_kn']:g}, "
         f"mu {TRUE_MATERIAL['mu']:g}")
-    result = LabSimulator(lab, replicates=case["replicates"])(TRUE_MATERIAL)    # as stage 2 simulates
+    result = LabSimulator(lab, replicates=case["replicates"],         # as stage 2 simulates
+                          preparation=case["preparation"])(TRUE_MATERIAL)
     curves = [Curve(c["sigma3"], np.asarray(c["eps1"]), np.asarray(c["q"]), np.asarray(c["eps_v"]))
               for c in result["curves"]]
     data = out / "curves.csv"

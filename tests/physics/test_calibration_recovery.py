@@ -34,7 +34,8 @@ def test_builtin_curves_come_out_at_the_truth():
     d = case["data"]
     curves = select_curves(read_curves(d["file"], d["units"]), d["pressures"], d["max_strain"], d["file"])
     steps = LoadSteps(curves, d["load_steps"], tuple(d["targets"]))
-    sim = LabSimulator(prepare_lab_case(case["lab"], curves), replicates=case["replicates"])
+    sim = LabSimulator(prepare_lab_case(case["lab"], curves), replicates=case["replicates"],
+                       preparation=case["preparation"])
     result = sim({"kn": 5e7, "ks_kn": 0.5, "mu": 0.5})
     assert steps.objective(steps.response(result)) < 1e-6
 

@@ -347,7 +347,8 @@ def _simulator_factory(case: dict, lab: dict):
     if case["simulator"] == "closed_form":
         return lambda pressures: ClosedFormBiaxial(tuple(pressures or lab["test"]["sigma3"]),
                                                    max_strain=lab["test"]["max_strain"])
-    return lambda pressures: LabSimulator(lab, pressures=pressures, replicates=case["replicates"])
+    return lambda pressures: LabSimulator(lab, pressures=pressures, replicates=case["replicates"],
+                                          preparation=case["preparation"])
 
 
 def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True) -> dict:
@@ -400,7 +401,7 @@ def run_calibration(case: dict, out_dir, executor=None, log=None, progress=True)
                "calibrations": [dict(cal.as_dict(), pressures=steps.pressures) for steps, cal in results],
                "pressure_laws": dependence,
                "simulations": sum(cal.simulations for _, cal in results),
-               "replicates": case["replicates"],
+               "replicates": case["replicates"], "preparation": case["preparation"],
                "lab_runs": case["replicates"] * sum(cal.simulations for _, cal in results),
                "executor": executor.name, "wall_seconds": round(time.perf_counter() - t0, 2)}
     summary = jsonable(summary)

@@ -90,6 +90,7 @@ def write_material(path, case: dict, lab: dict, curves, results, pressure_laws=N
         "conditions": {"case": case["name"], "test": lab["test"]["type"], "dim": lab["dim"],
                        "specimen": {k: lab["specimen"][k] for k in ("shape", "size", "porosity", "psd")},
                        "seed": lab["seed"], "replicates": int(case["replicates"]),
+                       "preparation": case["preparation"],
                        "strain_rate": lab["test"]["strain_rate"],
                        "inertial_number": lab["test"].get("inertial_number")},
         "method": {k: v for k, v in case["method"].items()},

@@ -32,6 +32,20 @@ while the data, made the same way at the truth, still give J = 0 there.  Each
 replicate is its own point (:meth:`LabSimulator.replicate_points`), so an
 executor runs them in parallel (:meth:`LabSimulator.simulate`, one packing) and
 the cache stores each one; :meth:`LabSimulator.combine` makes their mean.
+
+One specimen (``preparation = "fixed"``)
+----------------------------------------
+By default every point consolidates the densified sample anew with its own
+materials (``"each_point"``).  That consolidation is a dynamic rearrangement of
+a frictionless packing, and it is where the chaos starts: a change of kn by
+1e-3 moves the consolidated grains by 4-7 mean radii (RMS), so each point shears
+a different packing (docs/calibration.md, "One specimen").  With ``"fixed"``
+the sample is consolidated once per pressure with the lab case's own materials
+(the reference), as a laboratory calibrates on one specimen, and each point
+restores that consolidated state, sets its materials in small steps under the
+servo (the overlaps, hence the stresses, follow the stiffness: a jump of 40 %
+would shake the packing) and holds the confining stress again
+(:func:`reequilibrate`) before shearing.
 """
 
 from __future__ import annotations
@@ -39,17 +53,22 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["LabSimulator", "MATERIAL_KEYS", "ALIASES", "SEED", "apply_parameters", "case_key", "mean_result"]
+__all__ = ["LabSimulator", "MATERIAL_KEYS", "ALIASES", "SEED", "PREPARATIONS", "apply_parameters", "case_key",
+           "mean_result", "reequilibrate"]
 
 MATERIAL_KEYS = ("kn", "ks", "friction", "rolling_friction", "rolling_stiffness", "modulus")
 ALIASES = {"mu": "friction", "E": "modulus", "E_star": "modulus"}
 RATIO = "ks_kn"
 SEED = "seed"            # the lab case's packing seed: what tells replicates apart
+PREPARATIONS = ("each_point", "fixed")
+# "fixed": materials change towards a point's in steps of at most this ratio of kn (or ks)
+RAMP_RATIO = 1.1
 
 
 def _material_index(case: dict) -> int:
@@ -111,6 +130,7 @@ class LabSimulator:
     arch: str | None = "cpu"
     calls: int = field(default=0, compare=False)
     replicates: int = 1
+    preparation: str = "each_point"
 
     def __post_init__(self):
         from ..lab.cases import COMPRESSION
@@ -124,6 +144,9 @@ class LabSimulator:
         if int(self.replicates) < 1:
             raise ValueError(f"calibration simulator: replicates must be >= 1, got {self.replicates}")
         self.replicates = int(self.replicates)
+        if self.preparation not in PREPARATIONS:
+            raise ValueError(f"calibration simulator: preparation must be one of {', '.join(PREPARATIONS)}, "
+                             f"got {self.preparation!r}")
 
     def key(self) -> str:
         """Identifies the simulation apart from the parameters (for the cache)."""
@@ -131,6 +154,8 @@ class LabSimulator:
         if self.pressures is not None:
             case["test"]["sigma3"] = list(self.pressures)
         case["arch"] = self.arch or case["arch"]
+        if self.preparation != "each_point":     # the default keeps the keys caches were made with
+            case["calibration_preparation"] = self.preparation
         return case_key(case)
 
     def replicate_points(self, values: dict) -> list[dict]:
@@ -155,7 +180,7 @@ class LabSimulator:
         reference = _preparation_case(self.case, values)
         if self.pressures is not None:
             case["test"]["sigma3"] = list(self.pressures)
-        return run_compression_curves(case, reference, arch=self.arch)
+        return run_compression_curves(case, reference, arch=self.arch, preparation=self.preparation)
 
 
 def mean_result(results: list) -> dict:
@@ -206,7 +231,9 @@ def _is_material_path(name: str) -> bool:
 
 def prepared_sample(case: dict, arch: str | None = None):
     """The densified sample of ``case`` for this process: made (and its World
-    compiled) once, then reused by every point with the same preparation."""
+    compiled) once, then reused by every point with the same preparation.
+    Returns the sample, its saved densified state, the porosity reached and the
+    consolidated states of ``"fixed"`` preparation (pressure -> saved state)."""
     from ..lab import cases as LC
 
     key = (case_key(case), arch)
@@ -217,40 +244,115 @@ def prepared_sample(case: dict, arch: str | None = None):
             _PREPARED.pop(oldest)[0].world.destroy()
         sample, porosity = LC.build_sample(case, arch)
         densified = LC.densify(case, sample, porosity)
-        held = (sample, sample.save(), densified)
+        held = (sample, sample.save(), densified, {})
     _PREPARED[key] = held                 # most recently used last
     return held
 
 
-def _set_materials(case: dict, sample) -> None:
-    """Write the point's materials into the reused World, as a fresh build would
-    have made them: the default walls take the particles' stiffness
-    (tidem.generate.prep), the membrane its fraction of the platens'."""
+def _material_props(case: dict, sample) -> dict:
+    """name -> the engine's keyword arguments of each material of ``case``, the
+    default walls' included (they take the particles' stiffness,
+    tidem.generate.prep; the membrane is set apart, as its fraction of the platens')."""
     from ..lab import cases as LC
 
     w = sample.world
+    out = {}
     for m in case["materials"]:
         props = LC._material_kwargs(case, m["name"])
-        props.pop("name")
-        w.set_material(m["name"], **props)
+        out[props.pop("name")] = props
     particle = LC._material_kwargs(case, case["specimen"]["material"])
-    sample.friction = particle["friction"]   # what preparation restores after its recipe
     if case["specimen"]["wall_material"] is None:
         wall = w.wall_specs[sample.specimen.axial_walls[0]]["material"]
         name = w.materials[wall]["name"]
         if particle.get("stiffness") == "modulus":
-            w.set_material(name, modulus=particle["modulus"],
-                           stiffness_ratio=particle.get("stiffness_ratio", 1.0))
+            out[name] = {"modulus": particle["modulus"], "stiffness_ratio": particle.get("stiffness_ratio", 1.0)}
         else:
-            w.set_material(name, kn=particle["kn"], ks=particle["kn"])
+            out[name] = {"kn": particle["kn"], "ks": particle["kn"]}
+    return out
+
+
+def _set_materials(case: dict, sample, props: dict | None = None) -> None:
+    """Write the point's materials into the reused World, as a fresh build would
+    have made them (``props``: :func:`_material_props` of ``case``, or a blend of
+    two such on the way from one to the other)."""
+    from ..lab import cases as LC
+
+    w = sample.world
+    for name, values in (props or _material_props(case, sample)).items():
+        w.set_material(name, **values)
+    sample.friction = LC._material_kwargs(case, case["specimen"]["material"])["friction"]  # restored after a recipe
     if case["test"].get("membrane") is not None:
         from ..lab.triaxial import use_membrane
 
         use_membrane(sample, case["test"]["membrane"])
 
 
+def _blend(a: dict, b: dict, t: float) -> dict:
+    """Materials a fraction ``t`` of the way from ``a`` to ``b``: geometric for
+    positive numbers (stiffnesses change by the same ratio each step), linear otherwise."""
+    out = {}
+    for name, props in b.items():
+        out[name] = {}
+        for key, value in props.items():
+            start = a.get(name, {}).get(key, value)
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and isinstance(start, (int, float)):
+                if value > 0 and start > 0:
+                    value = start * (value / start) ** t
+                else:
+                    value = start + (value - start) * t
+            out[name][key] = value
+    return out
+
+
+def _ramp_stages(a: dict, b: dict) -> int:
+    """Steps of at most RAMP_RATIO in any stiffness from materials ``a`` to ``b``."""
+    worst = 1.0
+    for name, props in b.items():
+        for key in ("kn", "ks", "modulus"):
+            x, y = a.get(name, {}).get(key), props.get(key)
+            if isinstance(x, (int, float)) and isinstance(y, (int, float)) and x > 0 and y > 0:
+                worst = max(worst, y / x, x / y)
+    return max(1, math.ceil(math.log(worst) / math.log(RAMP_RATIO) - 1e-9))
+
+
+def consolidated_state(reference: dict, held, run) -> dict:
+    """The sample of ``held`` (:func:`prepared_sample`) consolidated to ``run``'s
+    stress with the reference case's materials, made once per process."""
+    from ..lab import cases as LC
+
+    sample, saved, densified, consolidated = held
+    stress = float(run.stress)
+    if stress not in consolidated:
+        sample.restore(saved)
+        _set_materials(reference, sample)
+        LC.consolidate(reference, sample, stress, densified)
+        consolidated[stress] = sample.save()
+    return consolidated[stress]
+
+
+def reequilibrate(reference: dict, case: dict, sample, stress: float) -> int:
+    """From the reference's consolidated specimen to the point's materials: the
+    stiffnesses change in steps of at most RAMP_RATIO, each held under the servo
+    at ``stress`` until the walls are back within tolerance, then the last held
+    as consolidation holds it (tidem.generate.prep.consolidate).  Returns the
+    steps run.  The packing is the reference's: only the overlaps and the
+    stored contact forces follow the materials, so nearby parameters shear
+    nearby specimens."""
+    from ..generate import prep
+
+    sp = case["specimen"]
+    a, b = _material_props(reference, sample), _material_props(case, sample)
+    n = _ramp_stages(a, b)
+    start = sample.world.step_count
+    for k in range(1, n + 1):
+        _set_materials(case, sample, _blend(a, b, k / n))
+        prep.consolidate(sample, stress, tol=sp["tol"], max_steps=sp["max_steps"],
+                         hold_checks=1 if k < n else 5)
+    return sample.world.step_count - start
+
+
 def run_compression_curves(case: dict, reference: dict | None = None, arch: str | None = None,
-                           crushable: bool = False) -> dict:
+                           crushable: bool = False, preparation: str = "each_point") -> dict:
     """The shearing curves (eps1, q, eps_v; compression positive, from the start
     of shearing) of a resolved compression case, one per confining pressure.
     ``crushable``: the case's ``breakage:`` section acts while shearing (the lab
@@ -260,16 +362,24 @@ def run_compression_curves(case: dict, reference: dict | None = None, arch: str 
     The sample is the one ``reference`` makes (default: ``case``), densified with
     the reference's material; the case's own materials are set before each
     pressure's consolidation.  Every point starts from the same saved state, so
-    its result does not depend on what the process ran before."""
+    its result does not depend on what the process ran before.  ``preparation``
+    ``"fixed"``: every point starts from the reference's consolidated specimen
+    and re-equilibrates it with its own materials (:func:`reequilibrate`)."""
     from ..lab import cases as LC
 
     t0 = time.perf_counter()
-    sample, saved, densified = prepared_sample(reference or case, arch)
+    reference = reference or case
+    held = prepared_sample(reference, arch)
+    sample, saved, densified, _ = held
     curves = []
     for run in LC.plan_runs(case):
-        sample.restore(saved)
-        _set_materials(case, sample)
-        LC.consolidate(case, sample, run.stress, densified)
+        if preparation == "fixed":
+            sample.restore(consolidated_state(reference, held, run))
+            reequilibrate(reference, case, sample, run.stress)
+        else:
+            sample.restore(saved)
+            _set_materials(case, sample)
+            LC.consolidate(case, sample, run.stress, densified)
         test = LC.make_test(case, sample, run)
         test.snapshots = False
         crushing = LC.start_breakage(case, sample) if crushable else None

@@ -142,6 +142,11 @@ CALIBRATE_CASE_SCHEMA = Section({
                         doc="packings per parameter set (the lab case's seed and the next ones): the "
                             "simulated curves are their mean, which scatters less in the parameters; "
                             "the measured curves of a synthetic check must be made the same way"),
+    "preparation": Param(str, "each_point", choices=("each_point", "fixed"),
+                         doc="each_point: every point consolidates the densified sample with its own "
+                             "materials; fixed: the sample is consolidated once with the lab case's "
+                             "materials and every point re-equilibrates that specimen with its own "
+                             "(tidem.calibrate.simulator), which removes the chaos of consolidation"),
     "smoke": Any(default={}, doc="overrides (dotted keys) applied by --smoke for a reduced run"),
 }, rules=[_known_parameters, _replicates_need_lab])
 

@@ -25,7 +25,10 @@ lab:
   arch: cpu
   engine: {local_damping: 0.7}
   materials:
-    - {name: sand, density: 2650, kn: 5.0e7, friction: 0.5}
+    # The specimen is made and consolidated with these (the start below), once
+    # per pressure: every point re-equilibrates that one specimen with its own
+    # kn, ks and mu (preparation: fixed).
+    - {name: sand, density: 2650, kn: 3.5e7, ks: 2.275e7, friction: 0.35}
   specimen:
     shape: box
     size: [0.02, 0.04]
@@ -51,6 +54,10 @@ parameters:
   kn: {initial: 3.5e7, lower: 1.0e7, upper: 2.0e8}      # truth 5e7 (-30 %)
   ks_kn: {initial: 0.65, lower: 0.1, upper: 1.0}        # truth 0.5 (+30 %)
   mu: {initial: 0.35, lower: 0.05, upper: 1.5}          # truth 0.5 (-30 %)
+# One specimen for every point: consolidating anew with each point's materials
+# rearranges the grains chaotically (a 1e-3 change of kn moves them by 4-7
+# radii) and makes the curves a new draw per point (docs/calibration.md).
+preparation: fixed
 method:
   type: improved
   # A 1 % change of kn alone moves q by 2-6 % of its peak (a 200-disk sample's
