@@ -262,8 +262,8 @@ def test_parameters_are_written_into_the_lab_case():
     lab = load_calibrate_case(resolve_calibrate_case("calibrate_biaxial_2d"))["lab"]
     m = apply_parameters(lab, {"kn": 4e7, "ks_kn": 0.25, "mu": 0.3})["materials"][0]
     assert (m["kn"], m["ks"], m["friction"]) == (4e7, 1e7, 0.3)
-    m = apply_parameters(lab, {"kn": 8e7})["materials"][0]           # ks keeps the case's ratio (1)
-    assert m["ks"] == 8e7
+    m = apply_parameters(lab, {"kn": 8e7})["materials"][0]           # ks keeps the case's ratio (0.65)
+    assert m["ks"] == pytest.approx(0.65 * 8e7)
     assert apply_parameters(lab, {"specimen.porosity": 0.22})["specimen"]["porosity"] == 0.22
     with pytest.raises(CaseError, match="materials\\[0\\].friction"):
         apply_parameters(lab, {"mu": -0.1})
@@ -353,6 +353,34 @@ def test_the_seed_of_a_replicate_makes_its_own_packing():
     assert len(LabSimulator(lab, replicates=3).replicate_points(TRUTH)) == 3
     with pytest.raises(ValueError, match="replicates must be >= 1"):
         LabSimulator(lab, replicates=0)
+
+
+def test_one_specimen_preparation_is_its_own_simulation():
+    # preparation: fixed (docs/calibration.md, "One specimen") is another simulation
+    # (its own cache key; each_point keeps the key caches were made with), is
+    # validated, and steps the stiffness by at most RAMP_RATIO: from kn 3.5e7 to 5e7
+    # (x 1.43) in ceil(ln 1.43 / ln 1.1) = 4 steps, geometric in between
+    from tidem.calibrate import simulator as S
+    from tidem.calibrate.calibration import resolve_calibrate_case
+    from tidem.io import CaseError
+    from tidem.io.calibrate_schema import load_calibrate_case
+
+    path = resolve_calibrate_case("calibrate_biaxial_2d")
+    case = load_calibrate_case(path)
+    assert case["preparation"] == "fixed"
+    lab = case["lab"]
+    assert S.LabSimulator(lab, preparation="fixed").key() != S.LabSimulator(lab).key()
+    with pytest.raises(ValueError, match="preparation must be one of"):
+        S.LabSimulator(lab, preparation="once")
+    with pytest.raises(CaseError, match="preparation"):
+        load_calibrate_case(path, ["preparation=once"])
+    a = {"sand": {"kn": 3.5e7, "ks": 2.275e7, "friction": 0.35, "contact": "linear"}}
+    b = {"sand": {"kn": 5e7, "ks": 2.5e7, "friction": 0.5, "contact": "linear"}}
+    assert S._ramp_stages(a, b) == 4 and S._ramp_stages(b, b) == 1
+    half = S._blend(a, b, 0.5)["sand"]
+    assert half["kn"] == pytest.approx((3.5e7 * 5e7) ** 0.5)
+    assert half["friction"] == pytest.approx(0.35 * (0.5 / 0.35) ** 0.5) and half["contact"] == "linear"
+    assert S._blend(a, b, 1.0) == b
 
 
 def test_replicates_are_validated_in_the_calibrate_case():

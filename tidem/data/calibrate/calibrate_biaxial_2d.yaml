@@ -7,8 +7,8 @@
 # runs on a local process pool; `--set method.type=seed000` runs seed 000's
 # one-factor design with BFGS instead.
 #
-# About 200 disks per test; each design point is two biaxial tests (minutes on
-# one core).  `tidem calibrate calibrate_biaxial_2d --smoke --out DIR` runs one
+# About 200 disks per test; each design point is two biaxial tests (5-10 s on
+# one core to 1 % strain, on the one specimen of preparation: fixed).  `tidem calibrate calibrate_biaxial_2d --smoke --out DIR` runs one
 # seed 000 pass on the 100 kPa curve up to 0.5 % strain with a smaller sample:
 # it checks the whole chain (data, design, simulations, material.yaml,
 # report.md) rather than giving a good answer.
@@ -60,10 +60,10 @@ parameters:
 preparation: fixed
 method:
   type: improved
-  # A 1 % change of kn alone moves q by 2-6 % of its peak (a 200-disk sample's
-  # curve is chaotic in its parameters: docs/calibration.md), so neither the
-  # designs nor the refinement's differences may be narrower than the effect of
-  # a 10 % change: smaller steps would fit that scatter, not the trend.
+  # On one specimen a change of 1e-3 to 1e-2 of any parameter still moves q by
+  # 0.3-0.9 % of its peak (the floor, docs/calibration.md "One specimen"), as
+  # much as a 2 % step of ks/kn: designs and finite differences of 10 % see the
+  # trend, narrower ones would fit the floor.
   min_delta: 0.1
   fd_step: 0.1
 executor:
