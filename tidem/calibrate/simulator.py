@@ -38,8 +38,9 @@ One specimen (``preparation = "fixed"``)
 By default every point consolidates the densified sample anew with its own
 materials (``"each_point"``).  That consolidation is a dynamic rearrangement of
 a frictionless packing, and it is where the chaos starts: a change of kn by
-1e-3 moves the consolidated grains by 4-7 mean radii (RMS), so each point shears
-a different packing (docs/calibration.md, "One specimen").  With ``"fixed"``
+1e-3, which changes an overlap by about 4e-6 radii, moves the consolidated grains
+by 0.02-0.04 radii (RMS), so each point shears a packing of its own
+(docs/calibration.md, "One specimen").  With ``"fixed"``
 the sample is consolidated once per pressure with the lab case's own materials
 (the reference), as a laboratory calibrates on one specimen, and each point
 restores that consolidated state, sets its materials in small steps under the

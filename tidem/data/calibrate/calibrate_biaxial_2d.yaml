@@ -55,7 +55,7 @@ parameters:
   ks_kn: {initial: 0.65, lower: 0.1, upper: 1.0}        # truth 0.5 (+30 %)
   mu: {initial: 0.35, lower: 0.05, upper: 1.5}          # truth 0.5 (-30 %)
 # One specimen for every point: consolidating anew with each point's materials
-# rearranges the grains chaotically (a 1e-3 change of kn moves them by 4-7
+# rearranges the grains chaotically (a 1e-3 change of kn moves them by 0.02-0.04
 # radii) and makes the curves a new draw per point (docs/calibration.md).
 preparation: fixed
 method:
