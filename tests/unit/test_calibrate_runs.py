@@ -380,7 +380,9 @@ def test_one_specimen_preparation_is_its_own_simulation():
     half = S._blend(a, b, 0.5)["sand"]
     assert half["kn"] == pytest.approx((3.5e7 * 5e7) ** 0.5)
     assert half["friction"] == pytest.approx(0.35 * (0.5 / 0.35) ** 0.5) and half["contact"] == "linear"
-    assert S._blend(a, b, 1.0) == b
+    end = S._blend(a, b, 1.0)["sand"]                # the point's own, to round-off
+    keys = ("kn", "ks", "friction")
+    assert [end[k] for k in keys] == pytest.approx([b["sand"][k] for k in keys], rel=1e-12)
 
 
 def test_replicates_are_validated_in_the_calibrate_case():

@@ -290,7 +290,8 @@ def _set_materials(case: dict, sample, props: dict | None = None) -> None:
 
 def _blend(a: dict, b: dict, t: float) -> dict:
     """Materials a fraction ``t`` of the way from ``a`` to ``b``: geometric for
-    positive numbers (stiffnesses change by the same ratio each step), linear otherwise."""
+    positive numbers (stiffnesses change by the same ratio each step), linear otherwise
+    (at t = 1, ``b`` to round-off: the built-in curves were made so)."""
     out = {}
     for name, props in b.items():
         out[name] = {}
