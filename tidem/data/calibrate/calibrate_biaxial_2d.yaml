@@ -7,8 +7,8 @@
 # runs on a local process pool; `--set method.type=seed000` runs seed 000's
 # one-factor design with BFGS instead.
 #
-# About 200 disks per test; each design point is two biaxial tests (minutes on
-# one core).  `tidem calibrate calibrate_biaxial_2d --smoke --out DIR` runs one
+# About 200 disks per test; each design point is two biaxial tests (5-10 s on
+# one core to 1 % strain, on the one specimen of preparation: fixed).  `tidem calibrate calibrate_biaxial_2d --smoke --out DIR` runs one
 # seed 000 pass on the 100 kPa curve up to 0.5 % strain with a smaller sample:
 # it checks the whole chain (data, design, simulations, material.yaml,
 # report.md) rather than giving a good answer.
@@ -25,7 +25,10 @@ lab:
   arch: cpu
   engine: {local_damping: 0.7}
   materials:
-    - {name: sand, density: 2650, kn: 5.0e7, friction: 0.5}
+    # The specimen is made and consolidated with these (the start below), once
+    # per pressure: every point re-equilibrates that one specimen with its own
+    # kn, ks and mu (preparation: fixed).
+    - {name: sand, density: 2650, kn: 3.5e7, ks: 2.275e7, friction: 0.35}
   specimen:
     shape: box
     size: [0.02, 0.04]
@@ -51,12 +54,16 @@ parameters:
   kn: {initial: 3.5e7, lower: 1.0e7, upper: 2.0e8}      # truth 5e7 (-30 %)
   ks_kn: {initial: 0.65, lower: 0.1, upper: 1.0}        # truth 0.5 (+30 %)
   mu: {initial: 0.35, lower: 0.05, upper: 1.5}          # truth 0.5 (-30 %)
+# One specimen for every point: consolidating anew with each point's materials
+# rearranges the grains chaotically (a 1e-3 change of kn moves them by 0.02-0.04
+# radii) and makes the curves a new draw per point (docs/calibration.md).
+preparation: fixed
 method:
   type: improved
-  # A 1 % change of kn alone moves q by 2-6 % of its peak (a 200-disk sample's
-  # curve is chaotic in its parameters: docs/calibration.md), so neither the
-  # designs nor the refinement's differences may be narrower than the effect of
-  # a 10 % change: smaller steps would fit that scatter, not the trend.
+  # On one specimen a change of 1e-3 to 1e-2 of any parameter still moves q by
+  # 0.3-0.9 % of its peak (the floor, docs/calibration.md "One specimen"), as
+  # much as a 2 % step of ks/kn: designs and finite differences of 10 % see the
+  # trend, narrower ones would fit the floor.
   min_delta: 0.1
   fd_step: 0.1
 executor:
