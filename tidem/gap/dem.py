@@ -28,9 +28,10 @@ class CrushableLabSimulator(LabSimulator):
     points that set ``breakage.sigma0`` (the case needs a ``breakage:`` section; its
     ``model`` is switched to ``frm`` for those points)."""
 
-    def __call__(self, values: dict) -> dict:
+    def simulate(self, values: dict) -> dict:
+        # one packing (LabSimulator.__call__ averages the replicates' packings)
         if SIGMA0 not in values:
-            return super().__call__(values)
+            return super().simulate(values)
         self.calls += 1
         case = apply_parameters(self.case, values)
         case["breakage"]["model"] = "frm"
