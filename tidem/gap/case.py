@@ -17,8 +17,9 @@ Layout (every key but ``data`` has a default)::
     effects: [rolling_resistance, breakage, upscaling]    # default: the catalogue
     diagnosis: {load_steps: 20, targets: [q, eps_v], threshold_factor: 3.0, tolerance: 0.0,
                 min_reduction: 0.25, fitter: least_squares}
-                                # DEM: fitter: screen (tidem.gap.screen), seeds: [2, 3] (repeat
-                                # samples: the noise floor from their scatter)
+                                # DEM: fitter: screen (tidem.gap.screen), search: 3 (doses per
+                                # effect simulated), seeds: [2, 3] (repeat samples: the noise
+                                # floor from their scatter at the held-out pressures)
     smoke: {key.path: value, ...}            # applied with --smoke
 """
 

@@ -57,6 +57,7 @@ class Options:
     fd_step: float = 0.1                 # fitter: screen (tidem.gap.screen)
     trust: float = 0.3
     refine: bool = True                  # fitter: screen: a chord step for the base and the leading effect
+    search: int = 1                      # fitter: screen: fits per effect simulated (the best kept)
     seeds: tuple = ()                    # DEM: lab seeds of the repeat samples for the noise floor
 
     def __post_init__(self):
@@ -176,16 +177,20 @@ def _judge(part_steps, evaluate, values, dim) -> dict:
 
 def seed_noise(steps: dict, evaluate: dict, replicates: list, values: dict) -> float:
     """The noise floor from repeat samples: the RMS of the scaled difference between the
-    response of each repeat sample (``replicates``: evaluators by part) and that of the
-    simulator's own sample at the same ``values``, over both parts: what a model exact but
-    for its sample leaves (a DEM sample's curve is chaotic in its parameters and packing)."""
+    responses of every pair of samples at the same ``values``, the simulator's own
+    (``evaluate``) and the repeat ones (``replicates``: evaluators by part, for the parts
+    they hold): what a model exact but for its sample leaves (a DEM sample's curve is
+    chaotic in its parameters and packing).  Every pair counts (three pairs from two
+    repeat samples, not two).  The diagnosis asks it of the held-out part, whose RMS it
+    is compared with (a small sample's scatter differs much between pressures, docs/gap.md)."""
+    from itertools import combinations
+
+    parts = [part for part in steps if all(part in rep for rep in replicates)]
     # one sample after the other (a DEM simulator prepares a sample again when the seed changes)
-    own = {part: s.response(evaluate[part](values)) for part, s in steps.items()}
-    squares = []
-    for rep in replicates:
-        for part, s in steps.items():
-            d = (s.response(rep[part](values)) - own[part]) / s.scales
-            squares.append(float(np.mean(d ** 2)))
+    samples = [{part: steps[part].response(evaluate[part](values)) for part in parts}]
+    samples += [{part: steps[part].response(rep[part](values)) for part in parts} for rep in replicates]
+    squares = [float(np.mean(((a[part] - b[part]) / steps[part].scales) ** 2))
+               for a, b in combinations(samples, 2) for part in parts]
     return float(np.sqrt(np.mean(squares)))
 
 
@@ -197,7 +202,15 @@ def _fit_screen(steps, evaluate, base_params, effects, options, log):
     cal = lambda v: steps["calibration"].objective(steps["calibration"].response(evaluate["calibration"](v)))
     first = screen.fit_base()["values"]
     base = min((first, screen.chord(first)), key=cal) if options.refine else first
-    fitted = {e.name: screen.fit_effect(e)["values"] for e in effects}
+    fitted = {}
+    for e in effects:
+        # the best few fits by the linear model, simulated; the one of least calibration
+        # RMS kept (search 1: the interpolated optimum alone, not simulated here)
+        found = [f["values"] for f in screen.candidates(e, options.search)]
+        fitted[e.name] = found[0] if len(found) == 1 else min(found, key=cal)
+        if len(found) > 1:
+            log(f"{e.name}: {len(found)} doses simulated ("
+                + ", ".join(f"{v[e.parameter]:.3g}" for v in found) + f"), {fitted[e.name][e.parameter]:.3g} kept")
     return screen, base, fitted, cal
 
 
@@ -220,9 +233,11 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
     sims = {part: make_sim(s.pressures) for part, s in steps.items()}
     evaluate = {part: _Evaluator(sim, cache) for part, sim in sims.items()}
     if replicates:
-        reps = [{part: _Evaluator(r(s.pressures), cache) for part, s in steps.items()} for r in replicates]
+        # on the held-out part: the verdict compares the held-out RMS with it
+        reps = [{"held_out": _Evaluator(r(steps["held_out"].pressures), cache)} for r in replicates]
         noise = seed_noise(steps, evaluate, reps, {p.name: p.initial for p in base_params})
-        log(f"noise floor from {len(reps)} repeat samples: {noise:.3g}")
+        log(f"noise floor from {len(reps)} repeat samples at the held-out "
+            + ", ".join(f"{p / 1e3:g}" for p in steps["held_out"].pressures) + f" kPa: {noise:.3g}")
     else:
         noise = noise_floor(curves, options.targets)
     threshold = max(options.threshold_factor * noise, options.tolerance)

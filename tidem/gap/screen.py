@@ -17,9 +17,16 @@ at the calibrated base, compared with the residual") costs a few shared points i
   |u - 1| <= ``trust``), the dose with the smallest calibration RMS kept.
 
 These points depend on the parameters only, not on the data: every dataset diagnosed
-with one lab case and point cache shares them.  The fitted points are then simulated
-(judged on the held-out curves by the simulator itself, not by the linear model), and
-the base and the leading effect are refined by chord steps: the residual of the
+with one lab case and point cache shares them, and they are simulated on the
+calibration part only (the held-out curves never enter a fit).  The fitted points are
+then simulated (judged on the held-out curves by the simulator itself, not by the
+linear model).  Where the response is not smooth in the dose (a DEM sample's breakage
+comes in discrete events; each grain size is a new packing) the interpolated optimum
+can be far off: :meth:`Screen.candidates` adds the scan doses themselves (their own
+simulated response, no interpolation, the base refitted by the same J), and the
+diagnosis simulates the best few of them and keeps the one that fits the calibration
+curves best (a search in the dose on the simulator, ``diagnosis.search``).  The base
+and the leading effect can also be refined by chord steps: the residual of the
 simulated point corrected with the same J (a Gauss-Newton step with a frozen Jacobian),
 simulated again, the better point by calibration RMS kept.
 """
@@ -42,6 +49,8 @@ class Screen:
     ``evaluate`` by part: the point-cached simulators)."""
 
     def __init__(self, steps, evaluate, base_params, effects, fd_step=0.1, trust=0.3, grid=41, log=None):
+        # the linear model is fitted to the calibration curves only: its points need no other part
+        steps = {"calibration": steps["calibration"]}
         self.steps, self.evaluate, self.params, self.effects = steps, evaluate, base_params, effects
         self.h, self.trust, self.grid = float(fd_step), float(trust), int(grid)
         self.log = log or (lambda message: None)
@@ -108,6 +117,21 @@ class Screen:
             if best is None or rms["calibration"] < best["predicted"]["calibration"]:
                 best = {"values": self.values(u, effect, d), "u": u, "dose": float(d), "predicted": rms}
         return best
+
+    def candidates(self, effect, search: int = 1) -> list[dict]:
+        """The ``search`` best fits of ``effect`` by the linear model's calibration RMS:
+        the interpolated optimum (:meth:`fit_effect`) and the fits at the scan doses,
+        each on the dose's own simulated response (duplicate doses dropped)."""
+        fits = [self.fit_effect(effect)]
+        doses, responses = self.axes[effect.name]
+        for d, R in zip(doses[1:], responses[1:]):
+            u, rms = self._solve(R)
+            fits.append({"values": self.values(u, effect, d), "u": u, "dose": float(d), "predicted": rms})
+        out = []
+        for f in sorted(fits, key=lambda f: f["predicted"]["calibration"]):
+            if not any(np.isclose(f["dose"], g["dose"], rtol=1e-9, atol=0.0) for g in out):
+                out.append(f)
+        return out[:max(int(search), 1)]
 
     def chord(self, values: dict, effect=None) -> dict:
         """One Gauss-Newton step from a simulated point with the reference's J."""
