@@ -1,6 +1,7 @@
 """Run the DEM gap diagnosis (gap_biaxial_2d_dem) on every DEM withheld-effect dataset.
 
     python scripts/gap_dem_suite.py --out DIR [--only withheld_a,withheld_c]
+    python scripts/gap_dem_suite.py --sizes      # the planted effects' sizes (no simulation)
 
 Each dataset of tidem/data/gap/dem/ is diagnosed blind (the case reads only its CSV), in
 DIR/<dataset>/ (report.md, gap.json, PNGs), all with one point cache DIR/cache, so the
@@ -22,22 +23,58 @@ from tidem.gap.withheld import diagnose_dem_suite  # noqa: E402
 
 
 def table(rows) -> str:
-    lines = ["| dataset | planted | ranking (held-out RMS) | base held-out RMS | verdict | as issue 7 asks |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| dataset | planted | ranking (held-out RMS, fitted strength) | base held-out RMS (calibration) "
+             "| noise floor | verdict | as issue 7 asks |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         t = r["truth"]
         planted = "none" if t["effect"] is None else f"{t['effect']} {t['strength']:.3g}"
-        rank = ", ".join(f"{e} {g:.3f}" for e, g, _ in r["ranking"])
-        lines.append(f"| {r['dataset']} | {planted} | {rank} | {r['base_held_out']:.3f} | {r['verdict']}"
+        rank = ", ".join(f"{e} {g:.3f} ({s:.3g})" for e, g, s in r["ranking"])
+        lines.append(f"| {r['dataset']} | {planted} | {rank} | {r['base_held_out']:.3f} "
+                     f"({r.get('base_calibration', float('nan')):.3f}) | {r['noise_floor']:.3f} | {r['verdict']}"
                      f"{' (' + r['effect'] + ')' if r['effect'] else ''} | {'yes' if r['as_issue_asks'] else 'no'} |")
+    return "\n".join(lines) + "\n"
+
+
+def effect_sizes() -> str:
+    """Per dataset and pressure, the RMS of the scaled difference (10 load steps of q and
+    eps_v, each curve's own scales) between its curve and that of the dataset without an
+    effect (same sample, seed 7): the planted effect's size, to set against the noise
+    floor.  Reads the shipped CSVs only; nothing is simulated."""
+    import numpy as np
+
+    from tidem.calibrate.data import read_curves
+    from tidem.calibrate.objective import LoadSteps
+    from tidem.gap.withheld import dem_suite_files
+
+    files, truth = dem_suite_files()
+    units = {"stress": "kPa", "strain": "percent"}
+    none = next(p for p in files if truth[p.name]["effect"] is None)
+    base = {c.sigma3: c for c in read_curves(none, units)}
+    pressures = sorted(base)
+    lines = ["| dataset | planted | " + " | ".join(f"{p / 1e3:g} kPa" for p in pressures) + " |",
+             "|---|---|" + "---|" * len(pressures)]
+    for path in files:
+        t = truth[path.name]
+        sizes = []
+        for c in sorted(read_curves(path, units), key=lambda c: c.sigma3):
+            steps = LoadSteps([c], 10, ("q", "eps_v"))
+            r = lambda x: steps.response({"curves": [{"sigma3": x.sigma3, "eps1": x.eps1, "q": x.q, "eps_v": x.eps_v}]})
+            sizes.append(float(np.sqrt(np.mean(((r(c) - r(base[c.sigma3])) / steps.scales) ** 2))))
+        planted = "none" if t["effect"] is None else f"{t['effect']} {t['strength']:.3g}"
+        lines.append(f"| {path.name[:-4]} | {planted} | " + " | ".join(f"{v:.3f}" for v in sizes) + " |")
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--out", type=Path)
     ap.add_argument("--only", default="")
+    ap.add_argument("--sizes", action="store_true", help="print the planted effects' sizes per pressure and stop")
     a = ap.parse_args(argv)
+    if a.sizes:
+        return print(effect_sizes())
+    if a.out is None:
+        ap.error("--out is required")
     a.out.mkdir(parents=True, exist_ok=True)
     rows = diagnose_dem_suite(a.out, set(a.only.split(",")) - {""})
     (a.out / "suite.json").write_text(json.dumps(rows, indent=2, default=float) + "\n")

@@ -120,15 +120,15 @@ def catalogue(names=None) -> list[Effect]:
 register_effect(Effect(
     "rolling_resistance", "mu_r", 0.0, 0.05, 1e-4, 1.0, (0.08, 0.3),
     "rolling resistance at the contacts, standing for non-round grains (seed 002: spheres "
-    "underestimate the peak of a real sand)", dem=_rolling, dem_case=_rolling_law, scan=(0.05, 0.2, 0.5)))
+    "underestimate the peak of a real sand)", dem=_rolling, dem_case=_rolling_law, scan=(0.05, 0.1, 0.2, 0.4)))
 register_effect(Effect(
     "breakage", "breakage", 0.0, 0.1, 1e-4, 1.0, (0.15, 0.4),
     "grain breakage: strength and dilatancy lost with pressure (seeds 003, 004)",
-    dem=_breakage, dem_case=_breakage_section, scan=(0.03, 0.07, 0.15)))
+    dem=_breakage, dem_case=_breakage_section, scan=(0.05, 0.08, 0.12, 0.2)))
 register_effect(Effect(
     "upscaling", "size_factor", 1.0, 1.5, 1.0, 6.0, (2.0, 4.0),
     "grain sizes scaled up at the same sample size (seed 002): fewer grains, a brittler curve",
-    dem=_upscaling, scan=(1.2, 1.35, 1.5)))
+    dem=_upscaling, scan=(1.15, 1.3, 1.5)))
 
 
 @dataclass

@@ -74,7 +74,7 @@ def suite(noise: float = 0.01, seed: int = 1) -> list[Withheld]:
 # (each pressure's curve made with kn times (sigma3 / 200 kPa)^(1/3), the Hertz exponent).
 DEM_SEED = 7
 DEM_PRESSURES = (100e3, 200e3, 400e3)
-DEM_STRENGTHS = {"rolling_resistance": (0.08, 0.3), "breakage": (0.05, 0.1), "upscaling": (1.25, 1.5)}
+DEM_STRENGTHS = {"rolling_resistance": (0.15, 0.3), "breakage": (0.1, 0.15), "upscaling": (1.25, 1.5)}
 DEM_UNCATALOGUED = ("stiffness_exponent", 1.0 / 3.0, 200e3)
 
 
@@ -156,7 +156,8 @@ def diagnose_dem_suite(out, only=(), log=print) -> list[dict]:
         t = truth[path.name]
         rows.append({"dataset": stem, "truth": t, "verdict": s["verdict"], "effect": s["effect"],
                      "ranking": [[r["effect"], r["held_out_rms"], r["strength"]] for r in s["ranking"]],
-                     "base_held_out": s["base"]["held_out"]["rms"], "noise_floor": s["noise_floor"],
+                     "base_held_out": s["base"]["held_out"]["rms"], "base_calibration": s["base"]["calibration"]["rms"],
+                     "noise_floor": s["noise_floor"],
                      "threshold": s["threshold"], "simulations": s["simulations"],
                      "seconds": round(time.perf_counter() - t0, 1), "as_issue_asks": as_issue_asks(t, s)})
         log(f"{stem}: {rows[-1]}")
