@@ -8,6 +8,12 @@
    to 81 points up to 10 % axial strain and written to
    tidem/data/gap/karlsruhe_fine_sand_dense.csv, then diagnosed with 400 kPa held out
    -> docs/gap/kfs/.
+
+    python scripts/make_gap_docs.py --dem DIR [--dem-reports withheld_c,withheld_d]
+
+copies a finished DEM withheld-effect suite (``python scripts/gap_dem_suite.py --out
+DIR``: tens of minutes) into docs/gap/dem/: suite.md, suite.json and, per dataset named,
+its report.md, gap.json and PNGs; nothing is run.
 """
 
 import argparse
@@ -52,11 +58,31 @@ def publish(case: dict, folder: Path) -> dict:
     return s
 
 
+def copy_dem_suite(suite: Path, folder: Path, reports) -> None:
+    """The DEM suite's table and the named datasets' reports, into ``folder`` (replaced)."""
+    if folder.is_dir():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    for name in ("suite.md", "suite.json"):
+        shutil.copy(suite / name, folder / name)
+    for stem in reports:
+        (folder / stem).mkdir()
+        for f in sorted((suite / stem).iterdir()):
+            if f.suffix in (".md", ".json", ".png"):
+                shutil.copy(f, folder / stem / f.name)
+    print(f"{folder}: suite.md, suite.json, " + ", ".join(reports))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shared", type=Path, help="the shared folder with data/real/")
+    ap.add_argument("--dem", type=Path, help="a finished DEM suite's folder (scripts/gap_dem_suite.py --out)")
+    ap.add_argument("--dem-reports", default="withheld_c,withheld_d",
+                    help="with --dem: the datasets whose reports and pictures are copied")
     a = ap.parse_args(argv)
     docs = ROOT / "docs" / "gap"
+    if a.dem:
+        return copy_dem_suite(a.dem, docs / "dem", [n for n in a.dem_reports.split(",") if n])
     s = publish(load_gap_case(resolve_gap_case("gap_biaxial_2d")), docs / "example")
     print(f"example: {s['verdict']} {s['effect']}")
     if a.shared:

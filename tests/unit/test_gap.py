@@ -153,3 +153,50 @@ def test_dem_gap_case_loads_and_its_data_name_no_effect():
         assert not any(word in text for word in ("rolling", "breakage", "upscaling", "uncatalogued", "seed"))
     with pytest.raises(CaseError, match="diagnosis"):
         load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"fitter": "nope"}})
+
+
+def test_seed_noise_is_the_rms_over_every_pair_of_samples():
+    # Three samples of a curve (own, and repeats shifted by +-0.1 q_peak): the pairs differ
+    # by 0.1, 0.1 and 0.2 of the scale, so the noise floor is sqrt((0.01 + 0.01 + 0.04) / 3)
+    # = 0.1414 (with the own sample's two pairs alone it would be 0.1).  Only the parts the
+    # repeat samples hold count (the diagnosis gives them the held-out part).
+    from tidem.calibrate.objective import LoadSteps
+    from tidem.gap.diagnosis import seed_noise
+
+    eps = np.linspace(0.0, 0.02, 41)
+    q = 1e5 * np.sin(np.pi * eps / 0.03)
+    c = Curve(1e5, eps, q, np.zeros_like(eps))
+    steps = {"calibration": LoadSteps([c], 10, ("q",)), "held_out": LoadSteps([c], 10, ("q",))}
+    peak = float(np.max(q))
+
+    def sample(shift):
+        return lambda values: {"curves": [{"sigma3": 1e5, "eps1": eps, "q": q + shift * peak, "eps_v": 0 * eps}]}
+
+    own = {"calibration": sample(0.5), "held_out": sample(0.0)}
+    reps = [{"held_out": sample(0.1)}, {"held_out": sample(-0.1)}]
+    assert seed_noise(steps, own, reps, {}) == pytest.approx(np.sqrt(0.02), rel=1e-9)
+
+
+def test_screen_search_simulates_scan_doses_and_keeps_the_best_calibration_fit():
+    # diagnosis.search on the closed-form model with mu_r = 0.3 planted, 400 kPa held out:
+    # the candidates are the interpolated optimum and the fits at the scan doses (0.05,
+    # 0.1, 0.2, 0.4), the best three by the linear model simulated, and the one of least
+    # simulated calibration RMS kept.  Measured: search 1 keeps the interpolated mu_r =
+    # 0.33 (calibration RMS 0.131, held-out 0.015); search 3 simulates 0.33, 0.4 and 0.2
+    # and keeps 0.2 (calibration 0.104: the base refit about the start fits better on a
+    # scan dose's own response; held-out 0.084, still 89 % below the base's 0.77).
+    from tidem.calibrate.calibration import Parameter
+    from tidem.gap import Options, catalogue, diagnose
+    from tidem.gap.withheld import Withheld, withheld_curves
+
+    start = [Parameter("kn", 4.5e7, 1e7, 2e8), Parameter("ks_kn", 0.55, 0.05, 1.0), Parameter("mu", 0.45, 0.05, 1.5)]
+    curves = withheld_curves(Withheld("rolling_resistance", 0.3), pressures=(100e3, 200e3, 400e3))
+    make = lambda p: EffectModel(tuple(p), max_strain=0.05 * 1.001, points=101)
+    effects = catalogue(["rolling_resistance"])
+    one = diagnose(curves, make, start, effects, [400e3], Options(fitter="screen", refine=False))
+    three = diagnose(curves, make, start, effects, [400e3], Options(fitter="screen", refine=False, search=3))
+    a, b = one["ranking"][0], three["ranking"][0]
+    assert a["strength"] == pytest.approx(0.3, rel=0.2)
+    assert b["strength"] in (0.05, 0.1, 0.2, 0.4) and b["calibration_rms"] < a["calibration_rms"]
+    assert b["held_out_rms"] < 0.2 * three["base"]["held_out"]["rms"]
+    assert three["simulations"] > one["simulations"]       # the searched doses cost simulations

@@ -194,6 +194,47 @@ def seed_noise(steps: dict, evaluate: dict, replicates: list, values: dict) -> f
     return float(np.sqrt(np.mean(squares)))
 
 
+def null_gap(own_steps: dict, evaluate: dict, replicates: list, base_params: list[Parameter],
+             options: Options) -> float:
+    """The noise floor of a screened diagnosis (``fitter: screen``) from repeat samples:
+    each repeat sample's curves at the base's start (``replicates``: evaluators by part)
+    taken as the measured data (on the strain range of ``own_steps``, the real data's), the base calibrated on their calibration part by the
+    screen (the same shared points, so nothing more is simulated for it) and its fitted
+    point simulated on the held-out part: the RMS over the repeat samples of the
+    held-out gap it leaves.  That is the gap calibration leaves where no effect is
+    missing: the samples' scatter and what a fit to scattered calibration curves adds
+    to it (a small sample's sensitivities are themselves partly scatter)."""
+    from ..calibrate.data import Curve
+    from .screen import Screen
+
+    start = {p.name: p.initial for p in base_params}
+    # a repeat sample's curves resampled to the measured curves' strain range (41 points),
+    # so every simulated curve reaches their load steps
+    grid = {part: np.linspace(0.0, s.max_strain, 41) for part, s in own_steps.items()}
+
+    def measured(part, c):
+        x, g = np.asarray(c["eps1"], float), grid[part]
+        return Curve(c["sigma3"], g, np.interp(g, x, c["q"]), np.interp(g, x, c["eps_v"]))
+
+    squares = []
+    for rep in replicates:
+        steps = {part: LoadSteps([measured(part, c) for c in rep[part](start)["curves"]],
+                                 options.load_steps, tuple(options.targets)) for part in ("calibration", "held_out")}
+        values = Screen(steps, evaluate, base_params, [], options.fd_step, options.trust).fit_base()["values"]
+        squares.append(steps["held_out"].objective(steps["held_out"].response(evaluate["held_out"](values))) ** 2)
+    return float(np.sqrt(np.mean(squares)))
+
+
+def _or_failed(cal, values, log) -> float:
+    """The calibration RMS of a searched point, infinite where its case cannot be made
+    (a new grain size whose sample the random insertion cannot place, say)."""
+    try:
+        return cal(values)
+    except CaseError as exc:
+        log(f"not simulated ({exc})")
+        return math.inf
+
+
 def _fit_screen(steps, evaluate, base_params, effects, options, log):
     """Base values and per effect the fitted values (``fitter: screen``, :mod:`.screen`)."""
     from .screen import Screen
@@ -207,7 +248,7 @@ def _fit_screen(steps, evaluate, base_params, effects, options, log):
         # the best few fits by the linear model, simulated; the one of least calibration
         # RMS kept (search 1: the interpolated optimum alone, not simulated here)
         found = [f["values"] for f in screen.candidates(e, options.search)]
-        fitted[e.name] = found[0] if len(found) == 1 else min(found, key=cal)
+        fitted[e.name] = found[0] if len(found) == 1 else min(found, key=lambda v: _or_failed(cal, v, log))
         if len(found) > 1:
             log(f"{e.name}: {len(found)} doses simulated ("
                 + ", ".join(f"{v[e.parameter]:.3g}" for v in found) + f"), {fitted[e.name][e.parameter]:.3g} kept")
@@ -232,12 +273,18 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
              "held_out": LoadSteps(held_curves, options.load_steps, tuple(options.targets))}
     sims = {part: make_sim(s.pressures) for part, s in steps.items()}
     evaluate = {part: _Evaluator(sim, cache) for part, sim in sims.items()}
+    scatter = None
     if replicates:
         # on the held-out part: the verdict compares the held-out RMS with it
         reps = [{"held_out": _Evaluator(r(steps["held_out"].pressures), cache)} for r in replicates]
-        noise = seed_noise(steps, evaluate, reps, {p.name: p.initial for p in base_params})
-        log(f"noise floor from {len(reps)} repeat samples at the held-out "
-            + ", ".join(f"{p / 1e3:g}" for p in steps["held_out"].pressures) + f" kPa: {noise:.3g}")
+        noise = scatter = seed_noise(steps, evaluate, reps, {p.name: p.initial for p in base_params})
+        log(f"sample scatter of {len(reps) + 1} samples at the held-out "
+            + ", ".join(f"{p / 1e3:g}" for p in steps["held_out"].pressures) + f" kPa: {scatter:.3g}")
+        if options.fitter == "screen":
+            for rep, r in zip(reps, replicates):
+                rep["calibration"] = _Evaluator(r(steps["calibration"].pressures), cache)
+            noise = null_gap(steps, evaluate, reps, base_params, options)
+            log(f"noise floor (held-out RMS the base leaves when calibrated on a repeat sample): {noise:.3g}")
     else:
         noise = noise_floor(curves, options.targets)
     threshold = max(options.threshold_factor * noise, options.tolerance)
@@ -296,7 +343,7 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
     runs = sum(e.runs for e in evaluate.values())
     return {"verdict": verdict, "effect": explanation,
             "best_partial": best["effect"] if best is not None and best["helps"] and explanation is None else None,
-            "noise_floor": noise, "threshold": threshold,
+            "noise_floor": noise, "sample_scatter": scatter, "threshold": threshold,
             "calibration_pressures": steps["calibration"].pressures,
             "held_out_pressures": steps["held_out"].pressures,
             "base": base, "ranking": scored, "simulations": runs, "cache_hits": cache.hits,

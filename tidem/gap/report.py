@@ -29,7 +29,8 @@ def summary_of(result: dict) -> dict:
                        "features": entry[part]["features"]} for part in ("calibration", "held_out")}
 
     return {"verdict": result["verdict"], "effect": result["effect"], "best_partial": result["best_partial"],
-            "noise_floor": result["noise_floor"], "threshold": result["threshold"],
+            "noise_floor": result["noise_floor"], "sample_scatter": result.get("sample_scatter"),
+            "threshold": result["threshold"],
             "calibration_pressures": result["calibration_pressures"],
             "held_out_pressures": result["held_out_pressures"],
             "base": {"parameters": result["base"]["parameters"], **judged(result["base"])},

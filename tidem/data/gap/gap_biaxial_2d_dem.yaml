@@ -5,17 +5,25 @@
 # 2 % axial strain at 100, 200 and 400 kPa; the base (kn, ks/kn, mu) starts 10 % off the
 # parameters the data were made with, standing for a prior calibration: the screen
 # (diagnosis.fitter: screen, tidem.gap.screen) linearises the DEM about that start.
-# The data were made on another sample (lab seed 7) than the diagnosis shears (seed 1),
-# and the noise floor N is the scatter of two more samples (seeds 2, 3) at the start: the
-# RMS a model exact but for its sample leaves, so the gap counts as closed below N itself
-# (threshold_factor 1; the default 3 is for the data's own scatter, not a model's).
-# 200 kPa is held out: breakage shows at 400 kPa only, so a fit on 100-200 kPa could not
-# see it.  Minutes on one core once the points are cached (tens of DEM biaxials).
+# The data were made on another sample (lab seed 7) than the diagnosis shears (seed 1).
+# The noise floor N comes from two more samples (seeds 2, 3): each one's curves at the
+# start taken as data, the base calibrated on them by the same screen, and the held-out
+# RMS it leaves measured (diagnosis.null_gap): the gap calibration leaves where no effect
+# is missing.  Two samples give it roughly (their own held-out scatter alone, 0.07-0.13
+# between pairs at 400 kPa, varies by 30 %), so the gap counts as closed below 1.5 N
+# (threshold_factor 1.5; the default 3 is for the data's own scatter, not a model's).
+# 400 kPa is held out (100 and 200 kPa calibrate): there the 72-disk sample's scatter is
+# smallest (0.07-0.13 of the scaled curves, against 0.1-0.5 at 100 kPa), breakage acts
+# most, and a pressure law outside the catalogue shows (at a middle pressure a fit on the
+# two others interpolates it).  Each effect's dose is searched on the DEM itself: the
+# three best of the interpolated optimum and the scan doses are simulated, the best fit
+# of the calibration curves kept (diagnosis.search).  Tens of minutes on one core; a
+# rerun from the point cache, seconds.
 name: gap_biaxial_2d_dem
 data:
   file: dem/withheld_a.csv
   units: {stress: kPa, strain: percent}
-holdout: {pressures: [200.0e3]}
+holdout: {pressures: [400.0e3]}
 simulator: dem
 lab:
   name: gap_biaxial_2d_dem_lab
@@ -47,8 +55,8 @@ parameters:
   ks_kn: {initial: 0.55, lower: 0.1, upper: 1.0}
   mu: {initial: 0.45, lower: 0.05, upper: 1.5}
 effects: [rolling_resistance, breakage, upscaling]
-diagnosis: {load_steps: 10, targets: [q, eps_v], threshold_factor: 1.0, fitter: screen, fd_step: 0.1,
-            trust: 0.3, refine: false, seeds: [2, 3]}
+diagnosis: {load_steps: 10, targets: [q, eps_v], threshold_factor: 1.5, fitter: screen, fd_step: 0.1,
+            trust: 0.3, refine: false, search: 3, seeds: [2, 3]}
 smoke:
   effects: [rolling_resistance]
   diagnosis.seeds: []
