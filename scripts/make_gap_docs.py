@@ -17,6 +17,7 @@ its report.md, gap.json and PNGs; nothing is run.
 """
 
 import argparse
+import json
 import shutil
 import sys
 import tempfile
@@ -68,8 +69,14 @@ def copy_dem_suite(suite: Path, folder: Path, reports) -> None:
     for stem in reports:
         (folder / stem).mkdir()
         for f in sorted((suite / stem).iterdir()):
-            if f.suffix in (".md", ".json", ".png"):
+            if f.suffix in (".md", ".png"):
                 shutil.copy(f, folder / stem / f.name)
+            elif f.suffix == ".json":     # the data file named relative to the checkout
+                g = json.loads(f.read_text())
+                data = Path(g.get("data", ""))
+                if data.is_absolute() and data.is_relative_to(ROOT):
+                    g["data"] = data.relative_to(ROOT).as_posix()
+                (folder / stem / f.name).write_text(json.dumps(g, indent=2) + "\n")
     print(f"{folder}: suite.md, suite.json, " + ", ".join(reports))
 
 

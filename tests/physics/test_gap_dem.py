@@ -1,12 +1,14 @@
 """The DEM withheld-effect suite: DEM-made curves with a planted effect, diagnosed by DEM.
 
 Data: tidem/data/gap/dem/ (scripts/make_withheld_data.py --simulator dem; the planted
-effect only in truth.json).  Diagnosis: the gap_biaxial_2d_dem case (the cheap screen,
-tidem.gap.screen; noise floor from two repeat samples).  Expected (issue 7, 'Done when'):
-the true effect ranked first with the held-out RMS at least halved; 'none needed' on the
-dataset without an effect; 'unexplained remainder' on the uncatalogued one.  About 25
-minutes for the shared points and the first dataset, 3-6 minutes for each further one
-(niced, shared 2-core machine).
+effect only in truth.json).  Diagnosis: the gap_biaxial_2d_dem case (100 and 200 kPa
+calibrated, 400 kPa held out; the cheap screen with the dose searched on the DEM,
+tidem.gap.screen; noise floor from two repeat samples, tidem.gap.diagnosis.null_gap).
+Expected (issue 7, 'Done when'): the true effect ranked first with the held-out RMS at
+least halved; 'none needed' on the dataset without an effect; 'unexplained remainder' on
+the uncatalogued one.  About 50 minutes for the whole suite from an empty cache (the
+shared points and the first dataset about 20, each further one 2.5-5; niced, shared
+2-core machine).
 """
 
 import pytest
@@ -17,12 +19,10 @@ FILES, TRUTH = dem_suite_files()
 
 # Measured (docs/gap.md, "The DEM withheld-effect suite"): these miss the issue's outcome.
 MISSED = {
-    "withheld_b": "mu_r 0.08: ranked first, but the held-out RMS falls by 46 %, not 50 %",
-    "withheld_e": "breakage 0.1: the dose interpolation fits 0.15, ranked last",
-    "withheld_d": "breakage 0.05: barely acts at the held-out 200 kPa (gap below the noise floor: none needed)",
-    "withheld_f": "size factor 1.25: the dose interpolation fits 1.38, ranked last",
-    "withheld_g": "size factor 1.5: the dose interpolation fits 1.28, which worsens the held-out curve",
-    "withheld_h": "uncatalogued kn ~ sigma3^(1/3) equals the base's at the held-out 200 kPa: none needed",
+    "withheld_a": "no effect: the base's held-out RMS 0.169 is above 1.5 x the noise floor 0.080 (unexplained remainder)",
+    "withheld_d": "breakage 0.1: 0.12 of the calibration fit collapses the 400 kPa sample; rolling resistance ranked first",
+    "withheld_f": "size factor 1.25: its size at 400 kPa (0.15) is near the scatter; rolling resistance ranked first",
+    "withheld_g": "size factor 1.5: its size at 400 kPa (0.10) is the scatter itself: none needed",
 }
 
 
