@@ -1,6 +1,6 @@
 """Run the DEM gap diagnosis (gap_biaxial_2d_dem) on every DEM withheld-effect dataset.
 
-    python scripts/gap_dem_suite.py --out DIR [--only withheld_a,withheld_c]
+    python scripts/gap_dem_suite.py --out DIR [--only withheld_a,withheld_c] [--set KEY=VALUE] [--cache C]
     python scripts/gap_dem_suite.py --sizes      # the planted effects' sizes (no simulation)
 
 Each dataset of tidem/data/gap/dem/ is diagnosed blind (the case reads only its CSV), in
@@ -69,6 +69,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path)
     ap.add_argument("--only", default="")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a setting of the gap_biaxial_2d_dem case, e.g. diagnosis.search=1 (repeatable)")
+    ap.add_argument("--cache", type=Path, help="the point cache (default DIR/cache)")
     ap.add_argument("--sizes", action="store_true", help="print the planted effects' sizes per pressure and stop")
     a = ap.parse_args(argv)
     if a.sizes:
@@ -76,7 +79,7 @@ def main(argv=None):
     if a.out is None:
         ap.error("--out is required")
     a.out.mkdir(parents=True, exist_ok=True)
-    rows = diagnose_dem_suite(a.out, set(a.only.split(",")) - {""})
+    rows = diagnose_dem_suite(a.out, set(a.only.split(",")) - {""}, overrides=a.set, cache=a.cache)
     (a.out / "suite.json").write_text(json.dumps(rows, indent=2, default=float) + "\n")
     (a.out / "suite.md").write_text(table(rows))
     print(table(rows))

@@ -14,7 +14,10 @@
    absolute value, times 1.4826, estimates that robustly against kinks such as a peak).  A model
    exact up to that scatter leaves an RMS of about N; the gap is called closed when it is
    below ``threshold = max(threshold_factor N, tolerance)`` (3 N by default: a residual
-   three times the scatter is not scatter).
+   three times the scatter is not scatter).  With repeat samples (DEM, ``seeds``) N is
+   what they show instead: the held-out gap a base calibrated on a repeat sample's own
+   curves leaves (:func:`null_gap`, with the screen), or their pairwise scatter at the
+   held-out pressures (:func:`seed_noise`).
 5. Verdict: ``none needed`` when G0 <= threshold; ``explained`` by the best effect when it
    helps (G0 - G_e > max(min_reduction G0, N)) and brings the gap below the threshold;
    otherwise ``unexplained remainder`` (naming the best effect's partial reduction when it
@@ -198,10 +201,10 @@ def null_gap(own_steps: dict, evaluate: dict, replicates: list, base_params: lis
              options: Options) -> float:
     """The noise floor of a screened diagnosis (``fitter: screen``) from repeat samples:
     each repeat sample's curves at the base's start (``replicates``: evaluators by part)
-    taken as the measured data (on the strain range of ``own_steps``, the real data's), the base calibrated on their calibration part by the
-    screen (the same shared points, so nothing more is simulated for it) and its fitted
-    point simulated on the held-out part: the RMS over the repeat samples of the
-    held-out gap it leaves.  That is the gap calibration leaves where no effect is
+    taken as the measured data (on the strain range of ``own_steps``, the real data's),
+    the base calibrated on their calibration part by the screen (the same shared points,
+    so nothing more is simulated for it) and its fitted point simulated on the held-out
+    part: the RMS over the repeat samples of the held-out gap it leaves.  That is the gap calibration leaves where no effect is
     missing: the samples' scatter and what a fit to scattered calibration curves adds
     to it (a small sample's sensitivities are themselves partly scatter)."""
     from ..calibrate.data import Curve
@@ -322,7 +325,10 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
         else:
             values = _fit_effect(steps["calibration"], sims["calibration"], evaluate["calibration"], starts,
                                  effect, options, cache, log)
-        scored.append(score(effect, values))
+        try:
+            scored.append(score(effect, values))
+        except CaseError as exc:     # its fitted case cannot be made (a grain size the box cannot hold)
+            log(f"{effect.name}: {effect.parameter} = {values[effect.parameter]:.4g} not simulated, left out ({exc})")
     scored.sort(key=lambda s: s["held_out_rms"])
     if options.fitter == "screen" and options.refine and scored:
         # the leading candidate's refit: a chord step from its screened point, kept when it

@@ -134,10 +134,11 @@ def as_issue_asks(truth: dict, s: dict) -> bool:
     return best["effect"] == truth["effect"] and best["held_out_rms"] <= 0.5 * s["base"]["held_out"]["rms"]
 
 
-def diagnose_dem_suite(out, only=(), log=print) -> list[dict]:
+def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None) -> list[dict]:
     """The gap_biaxial_2d_dem diagnosis of every DEM dataset (``only``: those stems), blind
     (the case reads the CSV only), each in out/<stem>/, all on one point cache out/cache
-    (the screen's points are shared); per dataset a row of the outcome against the truth."""
+    (the screen's points are shared; ``cache``: another folder); ``overrides``: more
+    ``key.path=value`` settings of the case; per dataset a row of the outcome against the truth."""
     import time
     from pathlib import Path
 
@@ -151,8 +152,8 @@ def diagnose_dem_suite(out, only=(), log=print) -> list[dict]:
         if only and stem not in only:
             continue
         t0 = time.perf_counter()
-        case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={path}"])
-        s = run_gap(case, out / stem, log=lambda m: log(f"  {stem}: {m}"), cache=out / "cache")
+        case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={path}", *overrides])
+        s = run_gap(case, out / stem, log=lambda m: log(f"  {stem}: {m}"), cache=Path(cache or out / "cache"))
         t = truth[path.name]
         rows.append({"dataset": stem, "truth": t, "verdict": s["verdict"], "effect": s["effect"],
                      "ranking": [[r["effect"], r["held_out_rms"], r["strength"]] for r in s["ranking"]],
