@@ -14,7 +14,10 @@
    absolute value, times 1.4826, estimates that robustly against kinks such as a peak).  A model
    exact up to that scatter leaves an RMS of about N; the gap is called closed when it is
    below ``threshold = max(threshold_factor N, tolerance)`` (3 N by default: a residual
-   three times the scatter is not scatter).
+   three times the scatter is not scatter).  With repeat samples (DEM, ``seeds``) N is
+   what they show instead: the held-out gap a base calibrated on a repeat sample's own
+   curves leaves (:func:`null_gap`, with the screen), or their pairwise scatter at the
+   held-out pressures (:func:`seed_noise`).
 5. Verdict: ``none needed`` when G0 <= threshold; ``explained`` by the best effect when it
    helps (G0 - G_e > max(min_reduction G0, N)) and brings the gap below the threshold;
    otherwise ``unexplained remainder`` (naming the best effect's partial reduction when it
@@ -57,6 +60,7 @@ class Options:
     fd_step: float = 0.1                 # fitter: screen (tidem.gap.screen)
     trust: float = 0.3
     refine: bool = True                  # fitter: screen: a chord step for the base and the leading effect
+    search: int = 1                      # fitter: screen: fits per effect simulated (the best kept)
     seeds: tuple = ()                    # DEM: lab seeds of the repeat samples for the noise floor
 
     def __post_init__(self):
@@ -176,17 +180,62 @@ def _judge(part_steps, evaluate, values, dim) -> dict:
 
 def seed_noise(steps: dict, evaluate: dict, replicates: list, values: dict) -> float:
     """The noise floor from repeat samples: the RMS of the scaled difference between the
-    response of each repeat sample (``replicates``: evaluators by part) and that of the
-    simulator's own sample at the same ``values``, over both parts: what a model exact but
-    for its sample leaves (a DEM sample's curve is chaotic in its parameters and packing)."""
+    responses of every pair of samples at the same ``values``, the simulator's own
+    (``evaluate``) and the repeat ones (``replicates``: evaluators by part, for the parts
+    they hold): what a model exact but for its sample leaves (a DEM sample's curve is
+    chaotic in its parameters and packing).  Every pair counts (three pairs from two
+    repeat samples, not two).  The diagnosis asks it of the held-out part, whose RMS it
+    is compared with (a small sample's scatter differs much between pressures, docs/gap.md)."""
+    from itertools import combinations
+
+    parts = [part for part in steps if all(part in rep for rep in replicates)]
     # one sample after the other (a DEM simulator prepares a sample again when the seed changes)
-    own = {part: s.response(evaluate[part](values)) for part, s in steps.items()}
+    samples = [{part: steps[part].response(evaluate[part](values)) for part in parts}]
+    samples += [{part: steps[part].response(rep[part](values)) for part in parts} for rep in replicates]
+    squares = [float(np.mean(((a[part] - b[part]) / steps[part].scales) ** 2))
+               for a, b in combinations(samples, 2) for part in parts]
+    return float(np.sqrt(np.mean(squares)))
+
+
+def null_gap(own_steps: dict, evaluate: dict, replicates: list, base_params: list[Parameter],
+             options: Options) -> float:
+    """The noise floor of a screened diagnosis (``fitter: screen``) from repeat samples:
+    each repeat sample's curves at the base's start (``replicates``: evaluators by part)
+    taken as the measured data (on the strain range of ``own_steps``, the real data's),
+    the base calibrated on their calibration part by the screen (the same shared points,
+    so nothing more is simulated for it) and its fitted point simulated on the held-out
+    part: the RMS over the repeat samples of the held-out gap it leaves.  That is the gap calibration leaves where no effect is
+    missing: the samples' scatter and what a fit to scattered calibration curves adds
+    to it (a small sample's sensitivities are themselves partly scatter)."""
+    from ..calibrate.data import Curve
+    from .screen import Screen
+
+    start = {p.name: p.initial for p in base_params}
+    # a repeat sample's curves resampled to the measured curves' strain range (41 points),
+    # so every simulated curve reaches their load steps
+    grid = {part: np.linspace(0.0, s.max_strain, 41) for part, s in own_steps.items()}
+
+    def measured(part, c):
+        x, g = np.asarray(c["eps1"], float), grid[part]
+        return Curve(c["sigma3"], g, np.interp(g, x, c["q"]), np.interp(g, x, c["eps_v"]))
+
     squares = []
     for rep in replicates:
-        for part, s in steps.items():
-            d = (s.response(rep[part](values)) - own[part]) / s.scales
-            squares.append(float(np.mean(d ** 2)))
+        steps = {part: LoadSteps([measured(part, c) for c in rep[part](start)["curves"]],
+                                 options.load_steps, tuple(options.targets)) for part in ("calibration", "held_out")}
+        values = Screen(steps, evaluate, base_params, [], options.fd_step, options.trust).fit_base()["values"]
+        squares.append(steps["held_out"].objective(steps["held_out"].response(evaluate["held_out"](values))) ** 2)
     return float(np.sqrt(np.mean(squares)))
+
+
+def _or_failed(cal, values, log) -> float:
+    """The calibration RMS of a searched point, infinite where its case cannot be made
+    (a new grain size whose sample the random insertion cannot place, say)."""
+    try:
+        return cal(values)
+    except CaseError as exc:
+        log(f"not simulated ({exc})")
+        return math.inf
 
 
 def _fit_screen(steps, evaluate, base_params, effects, options, log):
@@ -197,7 +246,15 @@ def _fit_screen(steps, evaluate, base_params, effects, options, log):
     cal = lambda v: steps["calibration"].objective(steps["calibration"].response(evaluate["calibration"](v)))
     first = screen.fit_base()["values"]
     base = min((first, screen.chord(first)), key=cal) if options.refine else first
-    fitted = {e.name: screen.fit_effect(e)["values"] for e in effects}
+    fitted = {}
+    for e in effects:
+        # the best few fits by the linear model, simulated; the one of least calibration
+        # RMS kept (search 1: the interpolated optimum alone, not simulated here)
+        found = [f["values"] for f in screen.candidates(e, options.search)]
+        fitted[e.name] = found[0] if len(found) == 1 else min(found, key=lambda v: _or_failed(cal, v, log))
+        if len(found) > 1:
+            log(f"{e.name}: {len(found)} doses simulated ("
+                + ", ".join(f"{v[e.parameter]:.3g}" for v in found) + f"), {fitted[e.name][e.parameter]:.3g} kept")
     return screen, base, fitted, cal
 
 
@@ -219,10 +276,18 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
              "held_out": LoadSteps(held_curves, options.load_steps, tuple(options.targets))}
     sims = {part: make_sim(s.pressures) for part, s in steps.items()}
     evaluate = {part: _Evaluator(sim, cache) for part, sim in sims.items()}
+    scatter = None
     if replicates:
-        reps = [{part: _Evaluator(r(s.pressures), cache) for part, s in steps.items()} for r in replicates]
-        noise = seed_noise(steps, evaluate, reps, {p.name: p.initial for p in base_params})
-        log(f"noise floor from {len(reps)} repeat samples: {noise:.3g}")
+        # on the held-out part: the verdict compares the held-out RMS with it
+        reps = [{"held_out": _Evaluator(r(steps["held_out"].pressures), cache)} for r in replicates]
+        noise = scatter = seed_noise(steps, evaluate, reps, {p.name: p.initial for p in base_params})
+        log(f"sample scatter of {len(reps) + 1} samples at the held-out "
+            + ", ".join(f"{p / 1e3:g}" for p in steps["held_out"].pressures) + f" kPa: {scatter:.3g}")
+        if options.fitter == "screen":
+            for rep, r in zip(reps, replicates):
+                rep["calibration"] = _Evaluator(r(steps["calibration"].pressures), cache)
+            noise = null_gap(steps, evaluate, reps, base_params, options)
+            log(f"noise floor (held-out RMS the base leaves when calibrated on a repeat sample): {noise:.3g}")
     else:
         noise = noise_floor(curves, options.targets)
     threshold = max(options.threshold_factor * noise, options.tolerance)
@@ -260,7 +325,10 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
         else:
             values = _fit_effect(steps["calibration"], sims["calibration"], evaluate["calibration"], starts,
                                  effect, options, cache, log)
-        scored.append(score(effect, values))
+        try:
+            scored.append(score(effect, values))
+        except CaseError as exc:     # its fitted case cannot be made (a grain size the box cannot hold)
+            log(f"{effect.name}: {effect.parameter} = {values[effect.parameter]:.4g} not simulated, left out ({exc})")
     scored.sort(key=lambda s: s["held_out_rms"])
     if options.fitter == "screen" and options.refine and scored:
         # the leading candidate's refit: a chord step from its screened point, kept when it
@@ -281,7 +349,7 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
     runs = sum(e.runs for e in evaluate.values())
     return {"verdict": verdict, "effect": explanation,
             "best_partial": best["effect"] if best is not None and best["helps"] and explanation is None else None,
-            "noise_floor": noise, "threshold": threshold,
+            "noise_floor": noise, "sample_scatter": scatter, "threshold": threshold,
             "calibration_pressures": steps["calibration"].pressures,
             "held_out_pressures": steps["held_out"].pressures,
             "base": base, "ranking": scored, "simulations": runs, "cache_hits": cache.hits,

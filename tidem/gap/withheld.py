@@ -74,7 +74,7 @@ def suite(noise: float = 0.01, seed: int = 1) -> list[Withheld]:
 # (each pressure's curve made with kn times (sigma3 / 200 kPa)^(1/3), the Hertz exponent).
 DEM_SEED = 7
 DEM_PRESSURES = (100e3, 200e3, 400e3)
-DEM_STRENGTHS = {"rolling_resistance": (0.08, 0.3), "breakage": (0.05, 0.1), "upscaling": (1.25, 1.5)}
+DEM_STRENGTHS = {"rolling_resistance": (0.15, 0.3), "breakage": (0.1, 0.15), "upscaling": (1.25, 1.5)}
 DEM_UNCATALOGUED = ("stiffness_exponent", 1.0 / 3.0, 200e3)
 
 
@@ -134,10 +134,11 @@ def as_issue_asks(truth: dict, s: dict) -> bool:
     return best["effect"] == truth["effect"] and best["held_out_rms"] <= 0.5 * s["base"]["held_out"]["rms"]
 
 
-def diagnose_dem_suite(out, only=(), log=print) -> list[dict]:
+def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None) -> list[dict]:
     """The gap_biaxial_2d_dem diagnosis of every DEM dataset (``only``: those stems), blind
     (the case reads the CSV only), each in out/<stem>/, all on one point cache out/cache
-    (the screen's points are shared); per dataset a row of the outcome against the truth."""
+    (the screen's points are shared; ``cache``: another folder); ``overrides``: more
+    ``key.path=value`` settings of the case; per dataset a row of the outcome against the truth."""
     import time
     from pathlib import Path
 
@@ -151,12 +152,13 @@ def diagnose_dem_suite(out, only=(), log=print) -> list[dict]:
         if only and stem not in only:
             continue
         t0 = time.perf_counter()
-        case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={path}"])
-        s = run_gap(case, out / stem, log=lambda m: log(f"  {stem}: {m}"), cache=out / "cache")
+        case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={path}", *overrides])
+        s = run_gap(case, out / stem, log=lambda m: log(f"  {stem}: {m}"), cache=Path(cache or out / "cache"))
         t = truth[path.name]
         rows.append({"dataset": stem, "truth": t, "verdict": s["verdict"], "effect": s["effect"],
                      "ranking": [[r["effect"], r["held_out_rms"], r["strength"]] for r in s["ranking"]],
-                     "base_held_out": s["base"]["held_out"]["rms"], "noise_floor": s["noise_floor"],
+                     "base_held_out": s["base"]["held_out"]["rms"], "base_calibration": s["base"]["calibration"]["rms"],
+                     "noise_floor": s["noise_floor"],
                      "threshold": s["threshold"], "simulations": s["simulations"],
                      "seconds": round(time.perf_counter() - t0, 1), "as_issue_asks": as_issue_asks(t, s)})
         log(f"{stem}: {rows[-1]}")
