@@ -147,6 +147,19 @@ class NeighborList:
         return n
 
     @ti.func
+    def stencil_offset(self, o):
+        """``self.stencil[o]`` at run time: x offset 0 or 1, then the other axes'
+        -1, 0, 1 as base-3 digits, the last the fastest (itertools.product's order)."""
+        off = ti.Vector([0] * self.dim)
+        rest = 3 ** (self.dim - 1)
+        off[0] = o // rest
+        k = o % rest
+        for d in ti.static(range(self.dim - 1, 0, -1)):
+            off[d] = k % 3 - 1
+            k //= 3
+        return off
+
+    @ti.func
     def cell_coords(self, x):
         c = ti.Vector([0] * self.dim)
         g = self.grid()
@@ -305,8 +318,12 @@ class NeighborList:
                 clump_i = p.clump[i]
                 ci = self.cell_coords(xi)
                 g = self.grid()
-                for off in ti.static(self.stencil):
-                    cc = ci + ti.Vector(off)
+                # a loop over the stencil, not unrolled: one copy of the cell scan keeps
+                # the build kernel's compile time (LLVM) a fraction of an unrolled one's
+                # (18 offsets in 3D), in the same order, so the same lists
+                for o in range(ti.static(len(self.stencil))):
+                    off = self.stencil_offset(o)
+                    cc = ci + off
                     inside = True
                     code = self.zero_image   # past a periodic face: wrap, note the image
                     shift = ti.Vector.zero(self.dtype, self.dim)
@@ -326,7 +343,7 @@ class NeighborList:
                     if inside:
                         c = self.linear_index(cc)
                         for j in range(self.cell_start[c], self.cell_start[c + 1]):
-                            if ti.static(off[0] == 1) or j > i:
+                            if off[0] == 1 or j > i:
                                 dx = p.x[j] - xi
                                 if ti.static(self.any_periodic):
                                     dx += shift
