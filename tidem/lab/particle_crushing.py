@@ -100,12 +100,15 @@ def run_particle_crushing_case(case: dict, out_dir, arch: str | None = None, log
     specs = [(np.zeros((1, dim)), np.array([r])) for r in radii]
     layout = arrange(specs, dim, station_tolerance=0.15)      # one station per size
     law = WeibullStrength(m=b["m"], sigma0=b["sigma0"], d0=b["d0"], n_d=b["n_d"])
+    k = len(fragment_set(dim)[1])
     w = World(dim=dim, domain=layout.domain, gravity=np.zeros(dim),
               local_damping=case["engine"]["local_damping"], dt_safety=case["engine"]["dt_safety"],
               arch=arch or case["arch"], seed=case["seed"],
               # every sphere breaks once and its removed fragments keep their ids: room for
-              # all of them from the start (growing the containers compiles the kernels again)
-              capacity=len(radii) * len(fragment_set(dim)[1]) + 16)
+              # all of them from the start (growing the containers compiles the kernels again),
+              # and list slots for a fragment's siblings and a neighbour's fragments (the
+              # apart spheres alone would get the fewest, and the first breakage a new list)
+              capacity=len(radii) * k + 16, neighbor_slots=2 * k)
     try:
         props = dict(material)
         name = props.pop("name")
