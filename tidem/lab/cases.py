@@ -191,6 +191,11 @@ def build_sample(case: dict, arch: str | None = None):
         # biaxial test's side lines too): its material exists before the first run (no
         # second compilation), and consolidation already holds the soft wall
         use_membrane(sample, case["test"]["membrane"])
+    b = case.get("breakage") or {}
+    if b.get("model", "none") == "frm":
+        # room for the fragments before the first run (FragmentReplacement.attach asks
+        # for the same): grown when the test starts, the containers compile every kernel again
+        sample.world.reserve(int(math.ceil(b["reserve"] * sample.world.n)))
     return sample, porosity
 
 
