@@ -350,7 +350,10 @@ def breakage_summary(frm, radii0, masses0) -> dict:
     now = frm.equivalent_radii()[w.active]
     psd = {"sieves": sieves, "before": psd_by_mass(radii0, sieves, masses0, w.dim),
            "after": psd_by_mass(now, sieves, w.masses[w.active], w.dim)}
-    return {**frm.summary(), **frm.indices(radii0, masses0), "psd": psd}
+    # the particles and mass the run started from, and the mass now (replacement keeps it)
+    kept = {"particles_before": len(radii0), "mass_before": float(np.sum(masses0)),
+            "mass_after": float(np.sum(w.masses[w.active]))}
+    return {**frm.summary(), **frm.indices(radii0, masses0), **kept, "psd": psd}
 
 
 # ---------------------------------------------------------------------- results

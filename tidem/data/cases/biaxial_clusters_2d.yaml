@@ -53,8 +53,9 @@ test:
 output:
   history_every: 500
   snapshot_field: broken
-smoke:                        # --smoke: about 40 clusters, 2 % strain
+smoke:                        # --smoke: 56 clusters, 2 % strain, sheared three times faster
   specimen.size: [0.02, 0.03]
   test.max_strain: 0.02
+  test.inertial_number: 3.0e-3
   test.ramp_steps: 100
-  output.history_every: 100
+  output.history_every: 500
