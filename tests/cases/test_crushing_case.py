@@ -10,20 +10,15 @@ import math
 import numpy as np
 import pytest
 
-from tidem import cli
 from tidem.breakage import WeibullStrength, crushing_force
 from tidem.cases import load_case
 from tidem.lab.particle_crushing import closing_speed, size_exponent
 
+from cli_helpers import run
+
 NAME = "crushing_cluster_2d"
 WEIBULL = "crushing_frm_3d"
 CLUSTERS = "biaxial_clusters_2d"
-
-
-def run(argv, capsys):
-    code = cli.main(argv)
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def test_crushing_case_is_listed_and_validates(capsys):

@@ -10,27 +10,15 @@ import json
 import numpy as np
 import pytest
 import yaml
-from PIL import Image
 
-from tidem import cli
 from tidem.breakage import marsal
 from tidem.cases import load_case
 from tidem.io import read_history
 
+from cli_helpers import has_ink, run
+
 NAME = "crushing_cluster_2d"
 CLUSTERS = "biaxial_clusters_2d"
-
-
-def run(argv, capsys):
-    code = cli.main(argv)
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def has_ink(path, dark: int, fraction: float) -> bool:
-    """A PNG with more than ``fraction`` of its pixels darker than ``dark`` (a drawn figure)."""
-    with Image.open(path) as image:
-        return image.format == "PNG" and (np.asarray(image.convert("L")) < dark).mean() > fraction
 
 
 def test_crushing_smoke_run_writes_every_output(tmp_path, capsys):

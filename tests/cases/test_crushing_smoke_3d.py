@@ -10,26 +10,14 @@ import json
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from tidem import cli
 from tidem.breakage import apollonian
 from tidem.io import read_history
 
+from cli_helpers import has_ink, run
+
 WEIBULL = "crushing_frm_3d"
 TRIAXIAL = "triaxial_frm_3d"
-
-
-def run(argv, capsys):
-    code = cli.main(argv)
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def has_ink(path, dark: int, fraction: float) -> bool:
-    """A PNG with more than ``fraction`` of its pixels darker than ``dark`` (a drawn figure)."""
-    with Image.open(path) as image:
-        return image.format == "PNG" and (np.asarray(image.convert("L")) < dark).mean() > fraction
 
 
 def test_weibull_smoke_run_writes_every_output(tmp_path, capsys):
@@ -62,7 +50,8 @@ def test_weibull_smoke_run_writes_every_output(tmp_path, capsys):
 def test_crushable_triaxial_smoke_run_keeps_the_breakage_bookkeeping(tmp_path, capsys):
     # Checks, at 300 kPa to 1 %: spheres break (each breakage one event, adding the
     # Apollonian set's 13 more particles, the mass kept to 1e-12), Marsal's B_m
-    # (seed 003 eq. 11) and Hardin's B_r are positive and below 1, the size distribution
+    # (seed 003 eq. 11, both signs summed: up to 2) and Hardin's B_r (up to 1) are
+    # positive and in range, the size distribution
     # by mass after is finer than before at every sieve, the servo keeps sigma3 within
     # 5 % through the breakages (seed 003 §2.3), and the figures and snapshots are drawn.
     code, stdout, _ = run(["run", TRIAXIAL, "--smoke", "--out", str(tmp_path)], capsys)
@@ -79,7 +68,7 @@ def test_crushable_triaxial_smoke_run_keeps_the_breakage_bookkeeping(tmp_path, c
     k = len(apollonian.fragment_set(3)[1])
     assert b["n_particles"] == b["particles_before"] + b["breakages"] * (k - 1)
     assert b["mass_after"] == pytest.approx(b["mass_before"], rel=1e-12)
-    assert 0 < row["B_m"] == b["B_m"] < 1 and 0 < row["B_r"] == b["B_r"] < 1
+    assert 0 < row["B_m"] == b["B_m"] <= 2 and 0 < row["B_r"] == b["B_r"] <= 1
     psd = b["psd"]
     before, after = np.asarray(psd["before"]), np.asarray(psd["after"])
     assert before[-1] == pytest.approx(1.0) and after[-1] == pytest.approx(1.0)
