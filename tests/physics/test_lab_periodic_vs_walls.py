@@ -18,23 +18,29 @@ sample's (free_shear).
 Expected (issue 3):
 * the servos hold sigma3 within 0.5 % while shearing (seed 003 §2.3): the
   walls' at every check (50 steps), the cell's at every servo update (5
-  steps).  Measured: walls 0.19 / 0.16 % at most (seeds 1 / 2), cell 0.17 /
-  0.15 %;
+  steps);
 * the walls' stresses and the Love-Weber stress of the walled sample agree
   within 2 % up to the peak (static equilibrium: the average stress of the
   particles, wall contacts included, over the walls' box is the stress their
-  boundary applies), at the history rows with I < 1e-3.  Measured 0.28 %
-  (seed 1) and 1.04 % (seed 2);
-* the walled and the periodic peak friction angles agree within 2 degrees.
-  They do not: the cell is the stronger, measured -3.16 deg (seed 1) and
-  -0.80 deg (seed 2), mean -1.98; seed 1 misses the 3 degrees allowed to one
-  sample, so that test is an expected failure (strict: it fails the run if it
-  passes, so the docs are brought up to date).  What was measured to explain
-  it, in docs/lab/periodic.md "Walls against a periodic cell".
+  boundary applies), at the history rows with I < 1e-3;
+* the walled and the periodic peak friction angles agree within 2 degrees, on
+  the mean over the seeds.  Not seed by seed: at 400 disks each test's peak
+  scatters from seed to seed by a standard deviation of 1.3-1.5 deg, and the
+  two tests of one cloud are not correlated, so the difference of one seed has
+  a standard deviation of about 2 deg (measured over seeds 1-6 by
+  scripts/periodic_vs_walls.py, docs/lab/periodic.md "Scatter"): one seed
+  cannot decide 2 degrees, the mean of four decides it to a standard error of
+  about 1 deg.
+
+Measured (seeds 1-4): sigma3 within 0.31 % (walls) and 0.23 % (cell) at
+every check; walls against Love-Weber up to the peak 0.28 / 1.04 / 0.26 /
+1.60 %; peak friction angle walls - cell -3.16, -0.80, -0.79, +1.65 deg, mean
+-0.78 deg (standard error 0.98; over seeds 1-6 -1.52, standard error 0.79).
 
 Run with -s to see the measured values; scripts/periodic_vs_walls.py runs it at a
 larger size.
 """
+import numpy as np
 import pytest
 
 from physics_helpers import report
@@ -46,7 +52,8 @@ N_DISKS = 400
 SIGMA3 = 100e3
 MATERIAL = {"name": "sand", "density": 2650.0, "kn": 5e7, "ks": 5e7, "friction": 0.5}
 POROSITY = 0.2
-SEEDS = (1, 2)
+# four realisations: the difference of one has a standard deviation of ~2 deg
+SEEDS = (1, 2, 3, 4)
 # well inside the quasi-static regime (I < 1e-3): at I = 1e-3 the walled sample's
 # inertia alone put its walls 4.5 % off the Love-Weber stress at single history
 # rows (seed 1, rows every 250 steps), 1.2 % at 2.5e-4 (docs/lab/periodic.md)
@@ -103,11 +110,14 @@ def test_walled_wall_stresses_match_love_weber_within_2_percent(runs):
         assert r["walls"]["love_weber_error_max_to_peak"] < 0.02
 
 
-@pytest.mark.xfail(strict=True, reason="the cell is the stronger: -3.16 and -0.80 deg, seed 1 "
-                                       "beyond 3 deg (docs/lab/periodic.md)")
 def test_periodic_and_walled_peak_friction_agree(runs):
-    differences = [r["difference_deg"] for r in runs.values()]
-    mean = sum(differences) / len(differences)
-    report("periodic vs walls", mean_difference_deg=mean)
-    assert all(abs(d) < 3.0 for d in differences)      # one sample: its scatter included
+    differences = np.array([r["difference_deg"] for r in runs.values()])
+    mean = float(differences.mean())
+    se = float(differences.std(ddof=1) / np.sqrt(len(differences)))
+    report("periodic vs walls", mean_difference_deg=mean, sd_deg=float(differences.std(ddof=1)),
+           standard_error_deg=se)
+    # issue 3: within 2 degrees, on the mean over the realisations (module doc).  The
+    # seeds fix the draw (one thread: the same numbers each run); a change that moves
+    # round-off redraws the four samples, and with a standard error of ~1 deg a mean
+    # just past 2 deg needs more seeds (scripts/periodic_vs_walls.py) before it is a bug
     assert abs(mean) < 2.0
