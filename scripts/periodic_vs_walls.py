@@ -194,8 +194,8 @@ def plot(path: Path, rows: list[dict], summary: dict):
             values = [p[f"{tag}_deg"] for p in s["per_seed"]]
             right.plot(seeds, values, marker, color=colour, markerfacecolor="none" if k else colour)
             m = s[tag]
-            right.axhspan(m["mean"] - m["se"], m["mean"] + m["se"], color=colour,
-                          alpha=0.12 if k == 0 else 0.06)
+            if k == 0:         # the smallest size's mean +- its standard error
+                right.axhspan(m["mean"] - m["se"], m["mean"] + m["se"], color=colour, alpha=0.12)
         d = s["difference"]
         right.plot([], [], marker, color="grey",
                    label=f"{n} disks: walls - cell {d['mean']:+.2f} +- {d['se']:.2f} deg (mean, s.e.)")
@@ -203,7 +203,7 @@ def plot(path: Path, rows: list[dict], summary: dict):
     right.plot([], [], "s", color="C1", label="periodic cell")
     right.set_xlabel("seed")
     right.set_ylabel("peak friction angle [deg]")
-    right.set_title("peak per seed; bands: mean +- standard error")
+    right.set_title(f"peak per seed; bands: {min(sizes)}-disk mean +- standard error")
     right.legend(fontsize=8)
     right.grid(alpha=0.3)
     figure.tight_layout()
