@@ -70,6 +70,7 @@ class Method:
     refine_iterations: int = 3           # improved only
     fd_step: float = 0.02
     min_delta: float = 0.025
+    jacobian_radius: float = 1.5         # improved: refinement fit radius in fd_step units (0: forward differences)
 
     def __post_init__(self):
         if self.type not in ("seed000", "improved"):
@@ -214,35 +215,84 @@ def _short(x) -> str:
     return "(" + ", ".join(f"{v:.4g}" for v in x) + ")"
 
 
+def _local_linear(runner, steps, x, radius, around=()):
+    """Residuals r ~ c + G (x_k / x - 1) fitted by least squares to every point
+    simulated within ``radius`` (normalised, max-norm) of ``x`` or of a point of
+    ``around``: the intercept c (the residuals at x), the Jacobian G = d r / d
+    x_bar and the number of points, the noise of single points averaged out."""
+    U, R = [], []
+    for values, result in runner.seen.items():
+        v = np.asarray(values)
+        if any(np.max(np.abs(v / c - 1.0)) <= radius for c in (x, *around)):
+            U.append(v / x - 1.0)
+            R.append(steps.residuals(steps.response(result)))
+    F = np.column_stack([np.ones(len(U)), np.array(U)])
+    coef = np.linalg.lstsq(F, np.array(R), rcond=None)[0]
+    return coef[0], coef[1:].T, len(U)
+
+
 def _refine(method, steps, runner, params, x, log):
-    """Levenberg-Marquardt on the simulator (no surface); returns x, J, Jacobian, residuals."""
+    """Levenberg-Marquardt on the simulator (no surface); returns x, its J, Jacobian and residuals.
+
+    Each step simulates x and x + h e_i.  With ``jacobian_radius`` > 0 the
+    residuals at x and the Jacobian come from a linear least-squares fit to every
+    point simulated within ``jacobian_radius * h`` of x (those n + 1 and the
+    design points and earlier steps nearby; :func:`_local_linear`) instead of
+    two-point forward differences, and a step is accepted when one such fit over
+    the neighbourhoods of both points puts J lower at the new one: one
+    simulation's curves scatter about the trend by about as much as a 10 % step
+    of a weak parameter moves them (docs/calibration.md "One specimen"), so single
+    differences, and the J of single points that accept or reject a step, would
+    follow that scatter."""
     h, damping = method.fd_step, 1e-2
     lo = np.array([p.lower if p.lower is not None else 0.0 for p in params])
     hi = np.array([p.upper if p.upper is not None else np.inf for p in params])
+    radius = method.jacobian_radius * h
+    smooth = radius >= h
     record = []
-    jac = r = None
+    jac = r = x_prev = None
     J = math.inf
     for it in range(method.refine_iterations + 1):
         fd = finite_difference_points(np.ones(len(x)), h) * x
         results = runner(fd, f"refinement {it + 1}")
         rs = [steps.residuals(steps.response(res)) for res in results]
-        J_new = float(np.sqrt(np.mean(rs[0] ** 2)))
-        if J_new > J:                       # rejected: back to the last point, damp more
-            damping *= 10.0
-            record.append({"x": x.tolist(), "J": J_new, "accepted": False})
-            x = x_prev
-        else:
-            jac = np.column_stack([(ri - rs[0]) / h for ri in rs[1:]])     # d r / d x_bar
-            r, J, x_prev = rs[0], J_new, x.copy()
+        J_point = float(np.sqrt(np.mean(rs[0] ** 2)))
+        if not smooth:
+            accept = J_point <= J
+            J_new = J_point
+        elif x_prev is None:
+            accept, J_new = True, None
+        else:                               # one fit over both neighbourhoods judges the step
+            c, G, _ = _local_linear(runner, steps, x_prev, radius, around=(x,))
+            J_old = float(np.sqrt(np.mean(c ** 2)))
+            r_step = c + G @ (x / x_prev - 1.0)
+            J_new = float(np.sqrt(np.mean(r_step ** 2)))
+            accept = J_new <= J_old
+        if accept:
+            if smooth:
+                r, jac, used = _local_linear(runner, steps, x, radius)
+                J = float(np.sqrt(np.mean(r ** 2)))
+            else:
+                r, used, J = rs[0], len(rs), J_point
+                jac = np.column_stack([(ri - rs[0]) / h for ri in rs[1:]])     # d r / d x_bar
+            x_prev, r_point = x.copy(), rs[0]
             damping = max(damping / 3.0, 1e-6)
-            record.append({"x": x.tolist(), "J": J, "accepted": True})
+            record.append({"x": x.tolist(), "J": J, "J_point": J_point, "fit_points": used, "accepted": True})
+        else:                               # rejected: back to the last point, damp more
+            damping *= 10.0
+            record.append({"x": x.tolist(), "J": J_new, "J_point": J_point, "accepted": False})
+            x = x_prev
+            if smooth:                      # the rejected point's simulations sharpen the fit there
+                r, jac, used = _local_linear(runner, steps, x_prev, radius)
         if it == method.refine_iterations:
             break
         delta = lm_step(jac, r, damping, lo / x_prev, hi / x_prev, np.ones(len(x)))
         x = x_prev * (1.0 + delta)
         if log:
-            log(f"refinement {it + 1}: J = {J:.4g} at {_short(x_prev)}")
-    return x_prev, J, jac, r, record
+            log(f"refinement {it + 1}: J = {J:.4g} (fit to {used} points; {J_point:.4g} at the last point) "
+                f"at {_short(x_prev)}")
+    # the point's own residuals for J and the standard errors (the fit's intercept is smoother)
+    return x_prev, float(np.sqrt(np.mean(r_point ** 2))), jac, r_point, record
 
 
 def calibrate_curves(steps: LoadSteps, sim, params: list[Parameter], method: Method,

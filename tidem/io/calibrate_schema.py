@@ -70,6 +70,8 @@ METHOD = Section({
     "refine_iterations": Param(int, 3, bounds=(0, None), doc="Levenberg-Marquardt steps on the simulator (improved)"),
     "fd_step": Param(float, 0.02, bounds=(1e-4, 0.2), doc="finite-difference step of the refinement (normalised)"),
     "min_delta": Param(float, 0.025, bounds=(1e-4, 0.5), doc="smallest design half-width (improved)"),
+    "jacobian_radius": Param(float, 1.5, bounds=(0.0, None), doc="refinement: fit residuals and Jacobian to "
+                             "every point within this many fd_step of the point (0: forward differences)"),
     "pressure_dependence": Param(str, "independent", choices=("independent", "per_pressure"),
                                  doc="one set for every pressure, or one per pressure with the power laws "
                                      "of seed 000 eq. 14-16 fitted to them"),
