@@ -145,3 +145,43 @@ def test_table_5_regression_within_2_percent_of_the_paper():
     for name, (coefficient, exponent) in paper.items():
         assert result[name]["coefficient"] == pytest.approx(coefficient, rel=0.02), name
         assert result[name]["exponent"] == pytest.approx(exponent, rel=0.02), name
+
+
+def test_refinement_jacobian_fitted_to_nearby_points_averages_the_scatter():
+    # The refinement's Jacobian (calibration._local_linear) is a least-squares fit to
+    # every point near the step.  On an exactly linear response it is exact; with 1 %
+    # scatter on the curves (ClosedFormBiaxial(noise=0.01)), fitted to the step's 4
+    # forward-difference points and a 15-point design nearby it is closer to the
+    # scatter-free Jacobian (central differences of the clean simulator, h = 1e-4)
+    # than the two-point forward differences are (measured: relative error 0.11
+    # against 0.44).
+    from types import SimpleNamespace
+
+    from tidem.calibrate.calibration import _local_linear
+    from tidem.calibrate.optimise import finite_difference_points
+
+    steps = LoadSteps(measured(ClosedFormBiaxial()), 10, ("q", "eps_v"))
+    x0 = np.array([4.6e7, 0.55, 0.47])
+    names = list(TRUTH)
+    h = 0.1
+    U = np.vstack([finite_difference_points(np.ones(3), h), central_composite(3, 0.1)[1:]])
+    res = lambda sim, x: steps.residuals(steps.response(sim(dict(zip(names, x)))))
+
+    G_true = np.random.default_rng(0).normal(size=(steps.measured.size, 3))
+    linear = SimpleNamespace(seen={tuple(x0 * u): 0.1 + G_true @ (u - 1.0) for u in U})
+    identity = SimpleNamespace(residuals=lambda r: r, response=lambda r: r)
+    c, G, used = _local_linear(linear, identity, x0, 1.5 * h)
+    # 15 distinct points: the design's +0.1 axial points are the forward-difference ones
+    assert used == 15 and np.allclose(G, G_true) and np.allclose(c, 0.1)
+
+    clean = ClosedFormBiaxial()
+    e = 1e-4 * np.eye(3)
+    G_ref = np.column_stack([(res(clean, x0 * (1 + e[i])) - res(clean, x0 * (1 - e[i]))) / 2e-4 for i in range(3)])
+    noisy = ClosedFormBiaxial(noise=0.01)
+    runner = SimpleNamespace(seen={tuple(x0 * u): noisy(dict(zip(names, x0 * u))) for u in U})
+    _, G_fit, used = _local_linear(runner, steps, x0, 1.5 * h)
+    r0 = res(noisy, x0)
+    G_fd = np.column_stack([(res(noisy, x0 * (1 + h * np.eye(3)[i])) - r0) / h for i in range(3)])
+    err = lambda G: np.linalg.norm(G - G_ref) / np.linalg.norm(G_ref)
+    assert used == 15
+    assert err(G_fit) < err(G_fd), (err(G_fit), err(G_fd))

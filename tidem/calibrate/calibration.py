@@ -16,8 +16,10 @@ guess x_tilde (seed 000 eq. 4-5):
   minimised by L-BFGS-B inside the parameter bounds and a trust region of
   ``2 delta`` that halves when the optimum lies well inside it; then a
   surrogate-free refinement: Levenberg-Marquardt steps on the simulator itself
-  with forward-difference Jacobians (n + 1 parallel simulations a step), whose
-  last Jacobian gives each parameter's standard error.
+  (n + 1 parallel simulations a step: the point and its forward-difference
+  neighbours), the residuals and Jacobian fitted to every point simulated near
+  the step (``jacobian_radius``; 0: two-point forward differences), whose last
+  Jacobian gives each parameter's standard error.
 
 ``pressure_dependence``: ``independent`` fits one parameter set to every
 curve together (residuals scaled by each curve's peak deviator);
