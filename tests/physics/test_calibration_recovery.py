@@ -7,9 +7,9 @@ Expected (issue 5, "Done when"): every parameter within 5 % of the value the cur
 were made with, RMS of q below 3 % of the peak at each pressure, for seed 000's
 method and the improved one.  Measured (docs/calibration.md, "One specimen"), to
 1 % strain in one process: seed 000's method in 57 simulations, kn 0.0 %, ks/kn
-+1.3 %, mu +0.4 %, RMS of q 0.46 % and 0.45 %; the improved one in 76, kn -1.1 %,
-ks/kn +32 %, mu -0.3 %, RMS 1.3 % and 1.6 %: it misses ks/kn.  Each run takes
-5-8 minutes on one core, so these are slow-marked
++1.3 %, mu +0.4 %, RMS of q 0.46 % and 0.45 %; the improved one (4 surface passes,
+8 refinement steps) in 96, kn +0.7 %, ks/kn +3.4 %, mu +2.6 %, RMS 0.96 % and 0.72 %.
+Each run takes 3-8 minutes on one core, so these are slow-marked
 (``python -m pytest -m slow tests/physics/test_calibration_recovery.py``).
 """
 
@@ -84,8 +84,6 @@ def test_dem_recovery_seed000_from_30_percent_off(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: the improved method ends with ks/kn 32 % high "
-                                       "(kn and mu within 1.5 %, RMS of q 1.6 %): docs/calibration.md")
 def test_dem_recovery_improved_from_30_percent_off(tmp_path):
     _recovery(tmp_path, "improved")
 

@@ -66,6 +66,11 @@ method:
   # trend, narrower ones would fit the floor.
   min_delta: 0.1
   fd_step: 0.1
+  # The surfaces settle in the ks/kn-mu valley (ks/kn 0.83, mu 0.46); the
+  # refinement, its residuals and Jacobian fitted to every point within 1.5
+  # fd_step (jacobian_radius), walks down it in 8 steps: 96 simulations,
+  # every parameter within 3.4 % (docs/calibration.md "One specimen").
+  refine_iterations: 8
 executor:
   type: local
   workers: 2
