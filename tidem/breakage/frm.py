@@ -78,7 +78,14 @@ from . import apollonian
 GROWTH_MODES = ("free", "capped", "full")
 
 __all__ = ["WeibullStrength", "ParticleStress", "FragmentReplacement", "octahedral_shear_stress",
-           "crushing_force"]
+           "crushing_force", "reserved_capacity"]
+
+
+def reserved_capacity(n: int, reserve: float) -> int:
+    """The particle capacity a fragment replacement reserves for ``n`` particles: a
+    sample built with it from the start never grows its containers when the
+    replacement attaches (growing them compiles every kernel again)."""
+    return int(math.ceil(reserve * n))
 
 
 # ---------------------------------------------------------------------- strength
@@ -423,7 +430,7 @@ class FragmentReplacement:
             raise ValueError("breakage: add the particles before attaching the fragment replacement")
         self._crushable_mats = self._material_ids()
         self._extend(w.n - len(self.strength), generation=0, parents=-1)
-        w.reserve(int(math.ceil(self.reserve_factor * w.n)))
+        w.reserve(reserved_capacity(w.n, self.reserve_factor))
         self._upload_strengths()
         self._next_check = w.step_count + self.check_every
         self._handle = w.add_callback(self._tick, every=self.check_every)

@@ -193,9 +193,11 @@ def build_sample(case: dict, arch: str | None = None):
         use_membrane(sample, case["test"]["membrane"])
     b = case.get("breakage") or {}
     if b.get("model", "none") == "frm":
-        # room for the fragments before the first run (FragmentReplacement.attach asks
-        # for the same): grown when the test starts, the containers compile every kernel again
-        sample.world.reserve(int(math.ceil(b["reserve"] * sample.world.n)))
+        # room for the fragments before the first run, as FragmentReplacement.attach
+        # reserves it: grown when the test starts, the containers compile every kernel again
+        from ..breakage.frm import reserved_capacity
+
+        sample.world.reserve(reserved_capacity(sample.world.n, b["reserve"]))
     return sample, porosity
 
 
