@@ -155,6 +155,23 @@ def test_dem_gap_case_loads_and_its_data_name_no_effect():
         load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"fitter": "nope"}})
 
 
+
+def test_case_scan_doses_replace_the_catalogue_scan_of_the_effects_named():
+    # diagnosis.scan sets the screen's doses per effect (a box that holds larger grains
+    # takes larger size factors); effects it does not name keep the catalogue's scan, and
+    # a name outside the catalogue is an error at its key path
+    from tidem.gap.diagnosis import Options
+    from tidem.gap.effects import catalogue
+
+    effects = catalogue(["rolling_resistance", "upscaling"])
+    scanned = Options(fitter="screen", scan={"upscaling": [3.5, 1.5, 2.5]}).scanned(effects)
+    assert scanned[1].scan == (1.5, 2.5, 3.5) and scanned[0].scan == effects[0].scan
+    assert effects[1].scan == (1.15, 1.3, 1.5)          # the catalogue itself is unchanged
+    with pytest.raises(CaseError, match=r"diagnosis\.scan\.shape"):
+        load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"scan": {"shape": [1.0]}}})
+    with pytest.raises(CaseError, match="diagnosis"):
+        load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"scan": [1.0]}})
+
 def test_seed_noise_is_the_rms_over_every_pair_of_samples():
     # Three samples of a curve (own, and repeats shifted by +-0.1 q_peak): the pairs differ
     # by 0.1, 0.1 and 0.2 of the scale, so the noise floor is sqrt((0.01 + 0.01 + 0.04) / 3)

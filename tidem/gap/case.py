@@ -19,7 +19,8 @@ Layout (every key but ``data`` has a default)::
                 min_reduction: 0.25, fitter: least_squares}
                                 # DEM: fitter: screen (tidem.gap.screen), search: 3 (doses per
                                 # effect simulated), seeds: [2, 3] (repeat samples: the noise
-                                # floor from their scatter at the held-out pressures)
+                                # floor from their scatter at the held-out pressures),
+                                # scan: {upscaling: [1.5, 2.5, 3.5]} (the screen's doses per effect)
     smoke: {key.path: value, ...}            # applied with --smoke
 """
 
@@ -94,6 +95,10 @@ def load_gap_case(path_or_dict, overrides=(), smoke: bool = False) -> dict:
             raise CaseError(f"effects[{k}]", f"{name!r} is not in the catalogue ({', '.join(EFFECTS)})")
     from .diagnosis import Options
 
+    scan = (data.get("diagnosis") or {}).get("scan")
+    for name in (scan if isinstance(scan, dict) else {}):
+        if name not in EFFECTS:
+            raise CaseError(f"diagnosis.scan.{name}", f"{name!r} is not in the catalogue ({', '.join(EFFECTS)})")
     try:
         Options(**(data.get("diagnosis") or {}))
     except TypeError as exc:

@@ -62,11 +62,25 @@ class Options:
     refine: bool = True                  # fitter: screen: a chord step for the base and the leading effect
     search: int = 1                      # fitter: screen: fits per effect simulated (the best kept)
     seeds: tuple = ()                    # DEM: lab seeds of the repeat samples for the noise floor
+    scan: dict = field(default_factory=dict)   # fitter: screen: effect name -> its scan doses (Effect.scan)
 
     def __post_init__(self):
         if self.fitter not in ("least_squares", "calibrate", "screen"):
             raise ValueError(f"diagnosis.fitter must be least_squares, calibrate or screen, got {self.fitter!r}")
         self.seeds = tuple(int(s) for s in self.seeds)
+        if not isinstance(self.scan, dict):
+            raise ValueError(f"diagnosis.scan must map effect names to lists of doses, got {self.scan!r}")
+        try:
+            self.scan = {str(k): tuple(sorted(float(d) for d in v)) for k, v in self.scan.items()}
+        except (TypeError, ValueError):
+            raise ValueError(f"diagnosis.scan must map effect names to lists of doses, got {self.scan!r}") from None
+
+    def scanned(self, effects: list[Effect]) -> list[Effect]:
+        """``effects`` with the scan doses of ``scan`` (which doses a DEM form can take
+        depends on the lab case: the largest grain a box holds, how many grains break)."""
+        import dataclasses
+
+        return [dataclasses.replace(e, scan=self.scan[e.name]) if e.name in self.scan else e for e in effects]
 
 
 def split_curves(curves, holdout_pressures):
@@ -268,6 +282,7 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
     same for repeat samples (other lab seeds), whose scatter at the base's starting
     values is then the noise floor (:func:`seed_noise`) instead of the data's own."""
     options = options or Options()
+    effects = options.scanned(effects)
     cache = PointCache(None) if cache is None else cache   # an empty cache is falsy (len 0)
     log = log or (lambda message: None)
     t0 = time.perf_counter()
