@@ -1,14 +1,14 @@
 """The DEM withheld-effect suite: DEM-made curves with a planted effect, diagnosed by DEM.
 
 Data: tidem/data/gap/dem/ (scripts/make_withheld_data.py --simulator dem; the planted
-effect only in truth.json).  Diagnosis: the gap_biaxial_2d_dem case (100 and 200 kPa
-calibrated, 400 kPa held out; the cheap screen with the dose searched on the DEM,
-tidem.gap.screen; noise floor from two repeat samples, tidem.gap.diagnosis.null_gap).
-Expected (issue 7, 'Done when'): the true effect ranked first with the held-out RMS at
-least halved; 'none needed' on the dataset without an effect; 'unexplained remainder' on
-the uncatalogued one.  About 50 minutes for the whole suite from an empty cache (the
-shared points and the first dataset about 20, each further one 2.5-5; niced, shared
-2-core machine).
+effect only in truth.json; a 650-disk biaxial).  Diagnosis: the gap_biaxial_2d_dem case
+(200 and 400 kPa calibrated, 100 kPa held out; the cheap screen with the dose searched on
+the DEM, tidem.gap.screen; noise floor from three repeat samples,
+tidem.gap.diagnosis.null_gap).  Expected (issue 7, 'Done when'): the true effect ranked
+first with the held-out RMS at least halved; 'none needed' on the dataset without an
+effect; 'unexplained remainder' on the uncatalogued one.  About 50 minutes of CPU for the
+whole suite from an empty cache (the shared points and the first dataset about 17, each
+further one 3-6; niced, shared 2-core machine).
 """
 
 import pytest
@@ -19,10 +19,11 @@ FILES, TRUTH = dem_suite_files()
 
 # Measured (docs/gap.md, "The DEM withheld-effect suite"): these miss the issue's outcome.
 MISSED = {
-    "withheld_a": "no effect: the base's held-out RMS 0.169 is above 1.5 x the noise floor 0.080 (unexplained remainder)",
-    "withheld_d": "breakage 0.1: 0.12 of the calibration fit collapses the 400 kPa sample; rolling resistance ranked first",
-    "withheld_f": "size factor 1.25: its size at 400 kPa (0.15) is near the scatter; rolling resistance ranked first",
-    "withheld_g": "size factor 1.5: its size at 400 kPa (0.10) is the scatter itself: none needed",
+    "withheld_d": "breakage 0.08 acts at the calibration pressures; at the held-out 100 kPa the refitted base "
+                  "meets the data (0.085): none needed",
+    "withheld_e": "breakage 0.12: ranked first but 15 % less held-out RMS (0.193 -> 0.163)",
+    "withheld_f": "size factor 2: the kept up-scaled packing (1.5) misses 100 kPa worse than the base (0.53 vs 0.39)",
+    "withheld_g": "size factor 3: the kept up-scaled packing (2.5) misses 100 kPa worse than the base (0.50 vs 0.28)",
 }
 
 

@@ -69,12 +69,13 @@ def suite(noise: float = 0.01, seed: int = 1) -> list[Withheld]:
 # diagnosis shears the lab case's sample), with no added scatter: a repeat sample's
 # curves differ by more than any scatter a test adds (docs/calibration.md, "On the DEM").
 # The strengths are the catalogue's effects in DEM units: mu_r; the breakage dose
-# 0.05 MPa / sigma0 (tidem.gap.effects); grain sizes times 1.25 and 1.5 (a small sample
-# holds no larger grains).  Not catalogued: a pressure-dependent contact stiffness
+# 0.05 MPa / sigma0 (tidem.gap.effects: 0.08 and 0.12 take two thirds and more off
+# the 400 kPa peak of the 650-disk sample); grain sizes times 2 and 3 (about 160 and
+# 72 disks in the same box).  Not catalogued: a pressure-dependent contact stiffness
 # (each pressure's curve made with kn times (sigma3 / 200 kPa)^(1/3), the Hertz exponent).
 DEM_SEED = 7
 DEM_PRESSURES = (100e3, 200e3, 400e3)
-DEM_STRENGTHS = {"rolling_resistance": (0.15, 0.3), "breakage": (0.1, 0.15), "upscaling": (1.25, 1.5)}
+DEM_STRENGTHS = {"rolling_resistance": (0.15, 0.3), "breakage": (0.08, 0.12), "upscaling": (2.0, 3.0)}
 DEM_UNCATALOGUED = ("stiffness_exponent", 1.0 / 3.0, 200e3)
 
 
