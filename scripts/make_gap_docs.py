@@ -44,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 from tidem.calibrate.data import Curve, write_curves  # noqa: E402
 from tidem.gap import EFFECTS, Effect, register_effect  # noqa: E402
 from tidem.gap.case import load_gap_case, resolve_gap_case, run_gap  # noqa: E402
+from tidem.gap.withheld import UNCATALOGUED  # noqa: E402
 
 KFS_TESTS = ("TMD16", "TMD17", "TMD18", "TMD19", "TMD20")     # density group 4
 KFS_CSV = ROOT / "tidem" / "data" / "gap" / "karlsruhe_fine_sand_dense.csv"
@@ -63,9 +64,14 @@ def read_kfs(folder: Path, max_strain: float = 0.10, points: int = 81) -> list[C
     for name in KFS_TESTS:
         table = np.loadtxt(folder / "TMD" / f"{name}.dat", skiprows=3)
         eps1, eps_v, q = table[:, 0] / 100, table[:, 1] / 100, table[:, 5] * 1e3
-        grid = np.linspace(0.0, max_strain, points)
-        curves.append(Curve(index[name], grid, np.interp(grid, eps1, q - q[0]), np.interp(grid, eps1, eps_v)))
+        curves.append(_resampled(index[name], eps1, q - q[0], eps_v, max_strain, points))
     return curves
+
+
+def _resampled(sigma3, eps1, q, eps_v, max_strain, points) -> Curve:
+    """A record linearly resampled to ``points`` axial strains from 0 to ``max_strain``."""
+    grid = np.linspace(0.0, max_strain, points)
+    return Curve(sigma3, grid, np.interp(grid, eps1, q), np.interp(grid, eps1, eps_v))
 
 
 def read_toyoura(folder: Path, tests=TOYOURA_TESTS, max_strain: float = 0.20, points: int = 81) -> list[Curve]:
@@ -80,8 +86,7 @@ def read_toyoura(folder: Path, tests=TOYOURA_TESTS, max_strain: float = 0.20, po
         eps1, q, eps_v = table[:, 0] / 100, (table[:, 1] - 1.0) * sigma3, table[:, 2] / 100
         if eps1[-1] < max_strain:
             raise SystemExit(f"{path}: ends at {100 * eps1[-1]:g} % axial strain, below {100 * max_strain:g} %")
-        grid = np.linspace(0.0, max_strain, points)
-        curves.append(Curve(sigma3, grid, np.interp(grid, eps1, q - q[0]), np.interp(grid, eps1, eps_v - eps_v[0])))
+        curves.append(_resampled(sigma3, eps1, q - q[0], eps_v - eps_v[0], max_strain, points))
     return curves
 
 
@@ -137,7 +142,7 @@ CATALOGUE = ("rolling_resistance", "breakage", "upscaling")
 # Not in the catalogue: the closed-form model's pressure-dependent contact stiffness (moduli
 # as (sigma3 / 100 kPa)^n, the withheld suite's uncatalogued effect), registered only for
 # the seed000_stiffness check: seed 000's own Table 5 has kn rising as sigma3^0.44 (eq. 14).
-PRESSURE_STIFFNESS = Effect("pressure_stiffness", "stiffness_exponent", 0.0, 0.2, 0.0, 1.0, (1 / 3, 1 / 3),
+PRESSURE_STIFFNESS = Effect("pressure_stiffness", UNCATALOGUED[0], 0.0, 0.2, 0.0, 1.0, (1 / 3, 1 / 3),
                             "contact stiffness growing with pressure, moduli as (sigma3 / 100 kPa)^n (check only)")
 
 
@@ -208,20 +213,19 @@ def main(argv=None):
     write_curves(SEED000_CSV, seed000_curves(),
                  comment="Seed 000 rockfill: deviators its Table 5 parameters predict at the 10 load steps "
                  "(Tables 2-4); the strains are ASSUMED (load step k at k * 1.5 %); see SOURCE.md")
-    checks = tempfile.TemporaryDirectory()
-    runs = real_cases() + (toyoura_density_checks(a.shared / "data" / "real", Path(checks.name)) if a.shared else [])
-    for folder, case, pictures in runs:
-        if "pressure_stiffness" in case.get("effects", ()):
-            register_effect(PRESSURE_STIFFNESS, replace=True)
-        try:
-            s = publish(load_gap_case(case), docs / folder, pictures)
-        finally:
-            EFFECTS.pop("pressure_stiffness", None)
-        print(f"{folder}: {s['verdict']} {s['effect']} base {s['base']['held_out']['rms']:.4g} "
-              f"(calibration {s['base']['calibration']['rms']:.4g}) noise {s['noise_floor']:.3g} "
-              f"threshold {s['threshold']:.3g}; "
-              + ", ".join(f"{r['effect']} {r['held_out_rms']:.4g} ({r['strength']:.3g})" for r in s["ranking"]))
-    checks.cleanup()
+    with tempfile.TemporaryDirectory() as checks:
+        runs = real_cases() + (toyoura_density_checks(a.shared / "data" / "real", Path(checks)) if a.shared else [])
+        for folder, case, pictures in runs:
+            if PRESSURE_STIFFNESS.name in case.get("effects", ()):
+                register_effect(PRESSURE_STIFFNESS, replace=True)
+            try:
+                s = publish(load_gap_case(case), docs / folder, pictures)
+            finally:
+                EFFECTS.pop(PRESSURE_STIFFNESS.name, None)
+            print(f"{folder}: {s['verdict']} {s['effect']} base {s['base']['held_out']['rms']:.4g} "
+                  f"(calibration {s['base']['calibration']['rms']:.4g}) noise {s['noise_floor']:.3g} "
+                  f"threshold {s['threshold']:.3g}; "
+                  + ", ".join(f"{r['effect']} {r['held_out_rms']:.4g} ({r['strength']:.3g})" for r in s["ranking"]))
 
 
 if __name__ == "__main__":
