@@ -2,6 +2,7 @@
 
     python scripts/gap_dem_suite.py --out DIR [--only withheld_a,withheld_c] [--set KEY=VALUE] [--cache C]
     python scripts/gap_dem_suite.py --sizes      # the planted effects' sizes (no simulation)
+    python scripts/gap_dem_suite.py --scatter '{"breakage": 0.1}' [--cache C]   # sample scatter with an effect
 
 Each dataset of tidem/data/gap/dem/ is diagnosed blind (the case reads only its CSV), in
 DIR/<dataset>/ (report.md, gap.json, PNGs), all with one point cache DIR/cache, so the
@@ -73,9 +74,19 @@ def main(argv=None):
                     help="a setting of the gap_biaxial_2d_dem case, e.g. diagnosis.search=1 (repeatable)")
     ap.add_argument("--cache", type=Path, help="the point cache (default DIR/cache)")
     ap.add_argument("--sizes", action="store_true", help="print the planted effects' sizes per pressure and stop")
+    ap.add_argument("--scatter", metavar="JSON",
+                    help="print as JSON the sample-to-sample scatter per pressure (seeds 1-4) at the case's start "
+                         "with these effect parameters set (an effect's dose, e.g. '{\"breakage\": 0.1}') and stop")
     a = ap.parse_args(argv)
     if a.sizes:
         return print(effect_sizes())
+    if a.scatter:
+        from tidem.gap.withheld import dem_sample_scatter
+
+        doses = json.loads(a.scatter)
+        scatter = dem_sample_scatter(doses, cache=a.cache)
+        return print(json.dumps({"doses": doses, "scatter": {f"{p / 1e3:g} kPa": round(v, 4)
+                                                              for p, v in scatter.items()}}))
     if a.out is None:
         ap.error("--out is required")
     a.out.mkdir(parents=True, exist_ok=True)

@@ -217,3 +217,81 @@ def test_screen_search_simulates_scan_doses_and_keeps_the_best_calibration_fit()
     assert b["strength"] in (0.05, 0.1, 0.2, 0.4) and b["calibration_rms"] < a["calibration_rms"]
     assert b["held_out_rms"] < 0.2 * three["base"]["held_out"]["rms"]
     assert three["simulations"] > one["simulations"]       # the searched doses cost simulations
+
+
+def test_point_cache_holds_one_entry_per_pressure(tmp_path):
+    # A point simulated at 200 and 400 kPa serves a part at 200 kPa alone from the cache,
+    # and a part at 100 and 400 kPa simulates 100 kPa only (each pressure's curve is its
+    # own shear, tidem.gap.diagnosis._Evaluator); the curves come back in the part's order.
+    from tidem.calibrate.cache import PointCache
+    from tidem.gap.diagnosis import _Evaluator
+
+    ran = []
+
+    def make(pressures):
+        model = EffectModel(tuple(pressures), max_strain=0.02, points=21)
+
+        class Counted:
+            key = model.key
+
+            def __call__(self, values):
+                ran.append(tuple(pressures))
+                return model(values)
+        return Counted()
+
+    cache = PointCache(tmp_path)
+    values = {"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}
+    both = _Evaluator(make, (200e3, 400e3), cache)(values)
+    alone = _Evaluator(make, (200e3,), cache)(values)
+    mixed = _Evaluator(make, (400e3, 100e3), cache)(values)
+    assert ran == [(200e3, 400e3), (100e3,)]
+    assert len(cache) == 3
+    assert [c["sigma3"] for c in mixed["curves"]] == [400e3, 100e3]
+    np.testing.assert_array_equal(alone["curves"][0]["q"], both["curves"][0]["q"])
+    np.testing.assert_array_equal(mixed["curves"][0]["q"], both["curves"][1]["q"])
+
+
+def test_cross_validation_holds_each_pressure_out_and_pools_the_folds(tmp_path):
+    # holdout.pressures: each on closed-form data with mu_r = 0.3 planted: one fold per
+    # pressure, each calibrated on the other two; the pooled held-out RMS is the RMS over
+    # the folds' (each holds one curve of the same load steps); rolling resistance is
+    # ranked first in the pool and in every fold.  With one point cache per pressure the
+    # folds share the screen's points: measured 63 pressure-curves simulated for the
+    # three folds against 42 for the single split holding 400 kPa out.
+    from tidem.calibrate.cache import PointCache
+    from tidem.calibrate.calibration import Parameter
+    from tidem.gap import Options, catalogue, diagnose
+    from tidem.gap.withheld import Withheld, withheld_curves
+
+    start = [Parameter("kn", 4.5e7, 1e7, 2e8), Parameter("ks_kn", 0.55, 0.05, 1.0), Parameter("mu", 0.45, 0.05, 1.5)]
+    curves = withheld_curves(Withheld("rolling_resistance", 0.3), pressures=(100e3, 200e3, 400e3))
+    shears = []
+
+    def make(pressures):
+        model = EffectModel(tuple(pressures), max_strain=0.05 * 1.001, points=101)
+
+        class Counted:
+            key = model.key
+
+            def __call__(self, values):
+                shears.append(len(pressures))
+                return model(values)
+        return Counted()
+
+    options = Options(fitter="screen", refine=False)
+    one = diagnose(curves, make, start, catalogue(), [400e3], options, PointCache(tmp_path / "one"))
+    single, shears[:] = sum(shears), []
+    cv = diagnose(curves, make, start, catalogue(), "each", options, PointCache(tmp_path / "cv"))
+    folds = cv["folds"]
+    assert [f["held_out_pressures"] for f in folds] == [[100e3], [200e3], [400e3]]
+    assert cv["base"]["held_out"]["rms"] == pytest.approx(
+        np.sqrt(np.mean([f["base"]["held_out_rms"] ** 2 for f in folds])), rel=1e-9)
+    assert folds[2]["base"]["held_out_rms"] == pytest.approx(one["base"]["held_out"]["rms"], rel=1e-9)
+    best = cv["ranking"][0]
+    assert best["effect"] == "rolling_resistance" and best["helps"]
+    assert all(f["ranking"][0]["effect"] == "rolling_resistance" for f in folds)
+    assert best["held_out_rms"] < 0.2 * cv["base"]["held_out"]["rms"]
+    print("pressure-curves simulated: single split", single, "cross-validation", sum(shears))
+    assert sum(shears) < 3 * single
+    with pytest.raises(CaseError, match=r"holdout\.pressures"):
+        load_gap_case({"data": {"withheld": {"effect": None}}, "holdout": {"pressures": "all"}})

@@ -10,7 +10,8 @@ Layout (every key but ``data`` has a default)::
       max_strain: 0.05          # cut there (default: the data's)
       # ... or withheld-effect data made by tidem (tidem.gap.withheld):
       withheld: {effect: rolling_resistance, strength: 0.3, noise: 0.01, seed: 1}
-    holdout: {pressures: [400.0e3]}          # default: the highest pressure
+    holdout: {pressures: [400.0e3]}          # default: the highest pressure; "each": every
+                                             # pressure held out in turn (leave-one-pressure-out)
     simulator: closed_form                   # closed_form | dem (with a lab: section)
     lab: {...}                               # simulator: dem: a calibrate-style lab case
     parameters: {kn: {initial: .., lower: .., upper: ..}, ks_kn: .., mu: ..}
@@ -87,6 +88,9 @@ def load_gap_case(path_or_dict, overrides=(), smoke: bool = False) -> dict:
     for name, spec in data["parameters"].items():
         if not isinstance(spec, dict) or "initial" not in spec:
             raise CaseError(f"parameters.{name}", "needs initial (and optionally lower, upper)")
+    held = (data.get("holdout") or {}).get("pressures")
+    if isinstance(held, str) and held != "each":
+        raise CaseError("holdout.pressures", f"a list of pressures or 'each', got {held!r}")
     from .effects import EFFECTS
 
     data["effects"] = list(data.get("effects") or EFFECTS)
@@ -165,6 +169,7 @@ def run_gap(case: dict, out_dir, log=None, cache=None) -> dict:
     if options.seeds and case["simulator"] != "dem":
         raise CaseError("diagnosis.seeds", "repeat samples need simulator: dem")
     replicates = [_make_sim(case, curves, seed) for seed in options.seeds]
-    result = diagnose(curves, _make_sim(case, curves), params, catalogue(case["effects"]),
-                      [float(p) for p in holdout], options, PointCache(cache or out / "cache"), log, replicates)
+    held_out = holdout if isinstance(holdout, str) else [float(p) for p in holdout]     # or "each"
+    result = diagnose(curves, _make_sim(case, curves), params, catalogue(case["effects"]), held_out, options,
+                      PointCache(cache or out / "cache"), log, replicates)
     return write_outputs(out, case, source, curves, result)

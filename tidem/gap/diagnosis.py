@@ -4,6 +4,8 @@
    pressure).  The base parameters are calibrated on the calibration part; the held-out
    gap G0 is the RMS of the scaled residual (seed 000 eq. 13 with q / q_peak and
    eps_v / max|eps_v|, :class:`tidem.calibrate.objective.LoadSteps`) on the held-out part.
+   Or every pressure is held out in turn and the figures pooled (``"each"``,
+   :func:`_cross_validate`).
 2. Where the gap lies: the features of every curve (:mod:`.features`) measured against
    simulated, and the shares of the squared residual per strain range.
 3. Each catalogued effect is added with its strength free and the base parameters
@@ -109,21 +111,35 @@ def noise_floor(curves, targets=("q", "eps_v")) -> float:
 
 
 class _Evaluator:
-    """One simulator behind the point cache."""
+    """A simulator at ``pressures`` behind the point cache, one entry per pressure.
 
-    def __init__(self, sim, cache: PointCache):
-        self.sim, self.cache = sim, cache
-        self.key = sim.key() if hasattr(sim, "key") else type(sim).__name__
+    Each pressure's curve is sheared on its own copy of the prepared sample, so it does
+    not depend on which other pressures run with it: a point simulated for the
+    calibration part at 200 and 400 kPa serves every part and cross-validation fold that
+    needs either, and only the pressures missing from the cache are simulated
+    (``make_sim(pressures)``: the simulator for those pressures)."""
+
+    def __init__(self, make_sim, pressures, cache: PointCache):
+        self.make_sim, self.pressures, self.cache = make_sim, tuple(float(p) for p in pressures), cache
+        self.keys = {p: _sim_key(make_sim((p,))) for p in self.pressures}
         self.runs = 0
 
     def __call__(self, values: dict) -> dict:
-        hit = self.cache.get(self.key, values)
-        if hit is not None:
-            return hit
-        result = self.sim(values)
-        self.runs += 1
-        self.cache.put(self.key, values, result)
-        return result
+        found = {p: self.cache.get(self.keys[p], values) for p in self.pressures}
+        missing = tuple(p for p, hit in found.items() if hit is None)
+        if missing:
+            result = self.make_sim(missing)(values)
+            self.runs += 1
+            for p in missing:
+                curve = next(c for c in result["curves"] if math.isclose(c["sigma3"], p, rel_tol=1e-9))
+                found[p] = {**result, "curves": [curve]}
+                self.cache.put(self.keys[p], values, found[p])
+        first = found[self.pressures[0]]
+        return {**first, "curves": [found[p]["curves"][0] for p in self.pressures]}
+
+
+def _sim_key(sim) -> str:
+    return sim.key() if hasattr(sim, "key") else type(sim).__name__
 
 
 def _least_squares(steps, evaluate, params: list[Parameter]) -> dict:
@@ -272,35 +288,26 @@ def _fit_screen(steps, evaluate, base_params, effects, options, log):
     return screen, base, fitted, cal
 
 
-def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effect], holdout_pressures,
-             options: Options | None = None, cache: PointCache | None = None, log=None,
-             replicates=()) -> dict:
-    """The gap diagnosis of measured ``curves`` (see the module docstring).
-
-    ``make_sim(pressures)``: the simulator for those confining pressures, taking the
-    base parameters and the effects' parameters (:mod:`.effects`); ``replicates``: the
-    same for repeat samples (other lab seeds), whose scatter at the base's starting
-    values is then the noise floor (:func:`seed_noise`) instead of the data's own."""
-    options = options or Options()
-    effects = options.scanned(effects)
-    cache = PointCache(None) if cache is None else cache   # an empty cache is falsy (len 0)
-    log = log or (lambda message: None)
+def _diagnose_split(curves, make_sim, base_params, effects, holdout_pressures, options, cache, log,
+                    replicates) -> dict:
+    """The diagnosis on one split: calibrated without the curves at ``holdout_pressures``,
+    judged on them."""
     t0 = time.perf_counter()
     cal_curves, held_curves = split_curves(curves, holdout_pressures)
     steps = {"calibration": LoadSteps(cal_curves, options.load_steps, tuple(options.targets)),
              "held_out": LoadSteps(held_curves, options.load_steps, tuple(options.targets))}
     sims = {part: make_sim(s.pressures) for part, s in steps.items()}
-    evaluate = {part: _Evaluator(sim, cache) for part, sim in sims.items()}
+    evaluate = {part: _Evaluator(make_sim, s.pressures, cache) for part, s in steps.items()}
     scatter = None
     if replicates:
         # on the held-out part: the verdict compares the held-out RMS with it
-        reps = [{"held_out": _Evaluator(r(steps["held_out"].pressures), cache)} for r in replicates]
+        reps = [{"held_out": _Evaluator(r, steps["held_out"].pressures, cache)} for r in replicates]
         noise = scatter = seed_noise(steps, evaluate, reps, {p.name: p.initial for p in base_params})
         log(f"sample scatter of {len(reps) + 1} samples at the held-out "
             + ", ".join(f"{p / 1e3:g}" for p in steps["held_out"].pressures) + f" kPa: {scatter:.3g}")
         if options.fitter == "screen":
             for rep, r in zip(reps, replicates):
-                rep["calibration"] = _Evaluator(r(steps["calibration"].pressures), cache)
+                rep["calibration"] = _Evaluator(r, steps["calibration"].pressures, cache)
             noise = null_gap(steps, evaluate, reps, base_params, options)
             log(f"noise floor (held-out RMS the base leaves when calibrated on a repeat sample): {noise:.3g}")
     else:
@@ -354,18 +361,128 @@ def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effec
             log(f"{effect.name}: refined")
             scored[0] = score(effect, refined)
             scored.sort(key=lambda s: s["held_out_rms"])
-    best = scored[0] if scored else None
+    runs = sum(e.runs for e in evaluate.values())
+    return {**_verdict(G0, scored, noise, threshold), "sample_scatter": scatter,
+            "calibration_pressures": steps["calibration"].pressures,
+            "held_out_pressures": steps["held_out"].pressures,
+            "base": base, "ranking": scored, "simulations": runs, "cache_hits": cache.hits,
+            "wall_seconds": round(time.perf_counter() - t0, 2), "_steps": steps}
+
+
+def _verdict(G0, ranking, noise, threshold) -> dict:
+    """None needed, explained by the best effect, or an unexplained remainder (module docstring, 5)."""
+    best = ranking[0] if ranking else None
     if G0 <= threshold:
         verdict, explanation = "none needed", None
     elif best is not None and best["helps"] and best["held_out_rms"] <= threshold:
         verdict, explanation = "explained", best["effect"]
     else:
         verdict, explanation = "unexplained remainder", None
-    runs = sum(e.runs for e in evaluate.values())
     return {"verdict": verdict, "effect": explanation,
             "best_partial": best["effect"] if best is not None and best["helps"] and explanation is None else None,
-            "noise_floor": noise, "sample_scatter": scatter, "threshold": threshold,
-            "calibration_pressures": steps["calibration"].pressures,
-            "held_out_pressures": steps["held_out"].pressures,
-            "base": base, "ranking": scored, "simulations": runs, "cache_hits": cache.hits,
-            "wall_seconds": round(time.perf_counter() - t0, 2), "_steps": steps}
+            "noise_floor": noise, "threshold": threshold}
+
+
+def _pooled(values) -> float:
+    """The RMS over folds of per-fold RMS values: the RMS over all their residuals (every
+    fold holds out one curve of the same number of load steps)."""
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+def _out_of_fold(steps, entries, dim) -> dict:
+    """Every curve judged as simulated by the fit that did not see it (``entries``: per
+    fold, the judged entry whose held-out part is that fold's)."""
+    curves = [c for e in entries for c in e["held_out"]["result"]["curves"]]
+    result = {"curves": curves}
+    response = steps.response(result)
+    return {"rms": steps.objective(response), "result": result, "location": residual_location(steps, response),
+            "features": _features(steps, result, dim)}
+
+
+def _cross_validate(curves, make_sim, base_params, effects, options, cache, log, replicates) -> dict:
+    """Leave-one-pressure-out: one diagnosis per confining pressure, calibrated on the
+    others and judged on it; the base's and each effect's held-out RMS, the noise floor
+    and the sample scatter pooled over the folds, and the verdict on the pooled figures.
+    An effect that acts at some pressures only is judged where it acts (a single split
+    judges it at one pressure), at about as many simulations again per fold as one split
+    (the screen's points are shared: the cache holds one entry per pressure)."""
+    t0 = time.perf_counter()
+    pressures = sorted({c.sigma3 for c in curves})
+    if len(pressures) < 3:
+        raise CaseError("holdout.pressures", f"each: cross-validation needs at least 3 confining pressures "
+                                             f"(the data have {len(pressures)})")
+    folds = []
+    for p in pressures:
+        log(f"fold: {p / 1e3:g} kPa held out")
+        folds.append(_diagnose_split(curves, make_sim, base_params, effects, [p], options, cache,
+                                     lambda m, p=p: log(f"[{p / 1e3:g} kPa] {m}"), replicates))
+    steps = LoadSteps([f["_steps"]["held_out"].curves[0] for f in folds], options.load_steps,
+                      tuple(options.targets))
+    noise = _pooled([f["noise_floor"] for f in folds])
+    threshold = max(options.threshold_factor * noise, options.tolerance)
+    scatter = [f["sample_scatter"] for f in folds]
+    mean = lambda dicts: {k: float(np.mean([d[k] for d in dicts])) for k in dicts[0]}
+    base = {"parameters": mean([f["base"]["parameters"] for f in folds]),
+            "calibration": {"rms": _pooled([f["base"]["calibration"]["rms"] for f in folds])},
+            "held_out": _out_of_fold(steps, [f["base"] for f in folds], options.dim)}
+    G0 = base["held_out"]["rms"]
+    scored = []
+    for name in [r["effect"] for r in folds[0]["ranking"]]:
+        per = [next((r for r in f["ranking"] if r["effect"] == name), None) for f in folds]
+        if any(r is None for r in per):      # left out of a fold (its case could not be made)
+            continue
+        held = _out_of_fold(steps, per, options.dim)
+        G = held["rms"]
+        scored.append({"effect": name, "parameter": per[0]["parameter"],
+                       "strength": float(np.mean([r["strength"] for r in per])),
+                       "fold_strengths": [r["strength"] for r in per],
+                       "parameters": mean([r["parameters"] for r in per]), "held_out_rms": G,
+                       "calibration_rms": _pooled([r["calibration_rms"] for r in per]),
+                       "reduction": 1.0 - G / G0 if G0 > 0 else 0.0,
+                       "helps": bool((G0 - G) > max(options.min_reduction * G0, noise)),
+                       "calibration": {"rms": _pooled([r["calibration_rms"] for r in per])}, "held_out": held})
+    scored.sort(key=lambda s: s["held_out_rms"])
+    log(f"pooled over {len(folds)} folds: base held-out RMS {G0:.4g}, noise floor {noise:.3g}, threshold "
+        f"{threshold:.3g}; " + ", ".join(f"{r['effect']} {r['held_out_rms']:.4g}" for r in scored))
+    return {**_verdict(G0, scored, noise, threshold),
+            "sample_scatter": None if None in scatter else _pooled(scatter),
+            "calibration_pressures": pressures, "held_out_pressures": pressures,
+            "folds": [_fold_summary(f) for f in folds],
+            "base": base, "ranking": scored, "simulations": sum(f["simulations"] for f in folds),
+            "cache_hits": cache.hits, "wall_seconds": round(time.perf_counter() - t0, 2),
+            "_steps": {"held_out": steps}}
+
+
+def _fold_summary(fold) -> dict:
+    return {"held_out_pressures": fold["held_out_pressures"], "noise_floor": fold["noise_floor"],
+            "verdict": fold["verdict"], "effect": fold["effect"],
+            "base": {"parameters": fold["base"]["parameters"], "calibration_rms": fold["base"]["calibration"]["rms"],
+                     "held_out_rms": fold["base"]["held_out"]["rms"]},
+            "ranking": [{k: r[k] for k in ("effect", "strength", "parameters", "held_out_rms", "calibration_rms")}
+                        for r in fold["ranking"]]}
+
+
+EACH = "each"   # holdout.pressures: each: every pressure held out in turn
+
+
+def diagnose(curves, make_sim, base_params: list[Parameter], effects: list[Effect], holdout_pressures,
+             options: Options | None = None, cache: PointCache | None = None, log=None,
+             replicates=()) -> dict:
+    """The gap diagnosis of measured ``curves`` (see the module docstring).
+
+    ``holdout_pressures``: the confining pressures held out, or ``"each"`` for
+    leave-one-pressure-out cross-validation (:func:`_cross_validate`);
+    ``make_sim(pressures)``: the simulator for those confining pressures, taking the
+    base parameters and the effects' parameters (:mod:`.effects`); ``replicates``: the
+    same for repeat samples (other lab seeds), whose scatter at the base's starting
+    values is then the noise floor (:func:`seed_noise`) instead of the data's own."""
+    options = options or Options()
+    effects = options.scanned(effects)
+    cache = PointCache(None) if cache is None else cache   # an empty cache is falsy (len 0)
+    log = log or (lambda message: None)
+    if isinstance(holdout_pressures, str):
+        if holdout_pressures != EACH:
+            raise CaseError("holdout.pressures", f"a list of pressures or {EACH!r}, got {holdout_pressures!r}")
+        return _cross_validate(curves, make_sim, base_params, effects, options, cache, log, replicates)
+    return _diagnose_split(curves, make_sim, base_params, effects, holdout_pressures, options, cache, log,
+                           replicates)

@@ -25,8 +25,9 @@ def _kpa(p) -> str:
 def summary_of(result: dict) -> dict:
     """The JSON-able part of a diagnosis."""
     def judged(entry):
-        return {part: {"rms": entry[part]["rms"], "location": entry[part]["location"],
-                       "features": entry[part]["features"]} for part in ("calibration", "held_out")}
+        # cross-validated: the calibration part is a pooled RMS (each fold has its own)
+        return {part: {k: entry[part][k] for k in ("rms", "location", "features") if k in entry[part]}
+                for part in ("calibration", "held_out")}
 
     return {"verdict": result["verdict"], "effect": result["effect"], "best_partial": result["best_partial"],
             "noise_floor": result["noise_floor"], "sample_scatter": result.get("sample_scatter"),
@@ -34,9 +35,10 @@ def summary_of(result: dict) -> dict:
             "calibration_pressures": result["calibration_pressures"],
             "held_out_pressures": result["held_out_pressures"],
             "base": {"parameters": result["base"]["parameters"], **judged(result["base"])},
-            "ranking": [{k: r[k] for k in ("effect", "parameter", "strength", "parameters", "held_out_rms",
-                                           "calibration_rms", "reduction", "helps")} | judged(r)
-                        for r in result["ranking"]],
+            "ranking": [{k: r[k] for k in ("effect", "parameter", "strength", "fold_strengths", "parameters",
+                                           "held_out_rms", "calibration_rms", "reduction", "helps") if k in r}
+                        | judged(r) for r in result["ranking"]],
+            **({"folds": result["folds"]} if "folds" in result else {}),
             "simulations": result["simulations"], "cache_hits": result["cache_hits"],
             "wall_seconds": result["wall_seconds"]}
 
@@ -45,7 +47,7 @@ def _all_curves(result, entry):
     """(measured curve, simulated curve, held out?) for every curve of both parts."""
     steps = result["_steps"]
     out = []
-    for part in ("calibration", "held_out"):
+    for part in steps:       # cross-validated: the held-out part alone, every curve out of fold
         for c, s in zip(steps[part].curves, steps[part].match(entry[part]["result"])):
             out.append((c, s, part == "held_out"))
     return out
@@ -103,7 +105,7 @@ def _heat(path, matrix, rows, cols, title, label, symmetric):
 
 def _conditions(result, entry):
     rows = []
-    for part in ("calibration", "held_out"):
+    for part in result["_steps"]:
         for f, loc in zip(entry[part]["features"], entry[part]["location"]):
             rows.append((_kpa(f["sigma3"]) + ("*" if part == "held_out" else ""), f, loc))
     return rows
@@ -162,11 +164,25 @@ def write_outputs(out: Path, case: dict, source: str, curves, result: dict) -> d
                 _plot_ranking(out / "ranking.png", result).name]
     s["pictures"] = pictures
     atomic_write_text(out / "gap.json", json.dumps(s, indent=2, default=float) + "\n")
-    lines = [f"# Gap diagnosis: {s['case']}", "", f"Data: {Path(source).name if Path(source).is_file() else source}. Simulator: {s['simulator']}. Calibrated on "
-             + ", ".join(_kpa(p) for p in s["calibration_pressures"]) + "; held out: "
-             + ", ".join(_kpa(p) for p in s["held_out_pressures"]) + ".", "", _verdict_text(s), "",
-             "## Base model", "", "| parameter | value |", "|---|---|"]
-    lines += [f"| {n} | {v:.4g} |" for n, v in s["base"]["parameters"].items()]
+    folds = s.get("folds")
+    split = (("Each of " + ", ".join(_kpa(p) for p in s["held_out_pressures"]) + " held out in turn, calibrated "
+              "on the others (leave-one-pressure-out); held-out figures are pooled over the folds, each curve "
+              "as simulated by the fit that did not see it") if folds else
+             ("Calibrated on " + ", ".join(_kpa(p) for p in s["calibration_pressures"]) + "; held out: "
+              + ", ".join(_kpa(p) for p in s["held_out_pressures"])))
+    lines = [f"# Gap diagnosis: {s['case']}", "", f"Data: {Path(source).name if Path(source).is_file() else source}. "
+             f"Simulator: {s['simulator']}. {split}.", "", _verdict_text(s), "", "## Base model", ""]
+    if folds:
+        names = list(folds[0]["base"]["parameters"])
+        lines += ["| held out | " + " | ".join(names) + " | calibration RMS | held-out RMS | noise floor |",
+                  "|---|" + "---|" * (len(names) + 3)]
+        lines += [f"| {', '.join(_kpa(p) for p in f['held_out_pressures'])} | "
+                  + " | ".join(f"{f['base']['parameters'][n]:.4g}" for n in names)
+                  + f" | {f['base']['calibration_rms']:.4g} | {f['base']['held_out_rms']:.4g} | {f['noise_floor']:.3g} |"
+                  for f in folds]
+    else:
+        lines += ["| parameter | value |", "|---|---|"]
+        lines += [f"| {n} | {v:.4g} |" for n, v in s["base"]["parameters"].items()]
     lines += ["", f"RMS of the scaled residual: calibration {s['base']['calibration']['rms']:.4g}, held out "
               f"{s['base']['held_out']['rms']:.4g}; noise floor {s['noise_floor']:.3g}, threshold {s['threshold']:.3g}.",
               "", "Where the residual lies (share of the total squared residual, base model):", "",
@@ -176,7 +192,9 @@ def write_outputs(out: Path, case: dict, source: str, curves, result: dict) -> d
     lines += ["", "## Effects, ranked by the held-out RMS they leave", "",
               "| effect | strength | held-out RMS | reduction | calibration RMS | helps |", "|---|---|---|---|---|---|"]
     for r in s["ranking"]:
-        lines.append(f"| {r['effect']} | {r['parameter']} = {r['strength']:.4g} | {r['held_out_rms']:.4g} | "
+        strength = (", ".join(f"{v:.3g}" for v in r["fold_strengths"]) + " (by fold)" if "fold_strengths" in r
+                    else f"{r['strength']:.4g}")
+        lines.append(f"| {r['effect']} | {r['parameter']} = {strength} | {r['held_out_rms']:.4g} | "
                      f"{100 * r['reduction']:.0f} % | {r['calibration_rms']:.4g} | {'yes' if r['helps'] else 'no'} |")
     if s["ranking"]:
         best = s["ranking"][0]

@@ -20,7 +20,7 @@ from .model import EffectModel
 
 __all__ = ["Withheld", "suite", "withheld_curves", "BASE_TRUTH", "PRESSURES", "UNCATALOGUED", "dem_suite",
            "dem_withheld_curves", "DEM_SEED", "DEM_PRESSURES", "DEM_STRENGTHS", "dem_suite_files",
-           "as_issue_asks", "diagnose_dem_suite"]
+           "as_issue_asks", "diagnose_dem_suite", "dem_sample_scatter"]
 
 BASE_TRUTH = {"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}
 PRESSURES = (50e3, 100e3, 200e3, 400e3)
@@ -164,3 +164,35 @@ def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None) -> lis
                      "seconds": round(time.perf_counter() - t0, 1), "as_issue_asks": as_issue_asks(t, s)})
         log(f"{stem}: {rows[-1]}")
     return rows
+
+
+def dem_sample_scatter(doses: dict, seeds=(2, 3, 4), cache=None) -> dict:
+    """Per confining pressure, the scatter between samples of gap_biaxial_2d_dem's DEM
+    response at its start (the case's initial parameters) with ``doses`` set (effect
+    parameters, ``{}`` for none): the RMS over every pair of its
+    own sample (lab seed 1) and the repeat samples ``seeds`` of the scaled load-step
+    difference (:func:`tidem.gap.diagnosis.seed_noise`, on the no-effect dataset's curves
+    and scales).  With an effect's dose it says how far the effect's
+    response is the sample's rather than the effect's: an effect whose scatter is as
+    large as its size (``scripts/gap_dem_suite.py --sizes``) at a pressure cannot be
+    told from noise there (docs/gap.md, "The DEM withheld-effect suite")."""
+    from pathlib import Path
+
+    from ..calibrate.cache import PointCache
+    from ..calibrate.objective import LoadSteps
+    from .case import _curves, _make_sim, load_gap_case, resolve_gap_case
+    from .diagnosis import _Evaluator, seed_noise
+
+    files, truth = dem_suite_files()
+    none = next(p for p in files if truth[p.name]["effect"] is None)
+    case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={none}"])
+    curves, _ = _curves(case)
+    cache = PointCache(None if cache is None else Path(cache))
+    makers = [_make_sim(case, curves)] + [_make_sim(case, curves, s) for s in seeds]
+    values = {**{n: float(spec["initial"]) for n, spec in case["parameters"].items()}, **doses}
+    out = {}
+    for c in sorted(curves, key=lambda c: c.sigma3):
+        steps = {"held_out": LoadSteps([c], 10, ("q", "eps_v"))}
+        own, *reps = [{"held_out": _Evaluator(m, (c.sigma3,), cache)} for m in makers]
+        out[c.sigma3] = seed_noise(steps, own, reps, values)
+    return out

@@ -17,11 +17,12 @@
 # 100 kPa is held out (200 and 400 kPa calibrate): on this split the no-effect, both
 # rolling-resistance and the uncatalogued datasets of the DEM suite get what issue 7
 # asks; breakage, which acts most at 400 kPa, is found when 400 kPa is held out as
-# well, and no single held-out pressure suits every effect (docs/gap.md, "Other
-# splits").  Each effect's dose is searched on the DEM itself: the three best of the
-# interpolated optimum and the scan doses are simulated, the best fit of the
-# calibration curves kept (diagnosis.search); the scan doses suit this box (grains up
-# to 3.5 times larger; none of them a strength the suite plants).
+# well, and no single held-out pressure suits every effect; holding out each pressure in
+# turn (holdout.pressures: each) gets fewer (docs/gap.md, "Other splits").  Each
+# effect's dose is searched on the DEM itself: the three best of the interpolated
+# optimum and the scan doses are simulated, the best fit of the calibration curves kept
+# (diagnosis.search); the scan doses suit this box (grains up to 3.5 times larger;
+# none of them a strength the suite plants).
 # Tens of minutes on one core; a rerun from the point cache, seconds.
 name: gap_biaxial_2d_dem
 data:
