@@ -1,6 +1,6 @@
 """Run the DEM gap diagnosis (gap_biaxial_2d_dem) on every DEM withheld-effect dataset.
 
-    python scripts/gap_dem_suite.py --out DIR [--only withheld_a,withheld_c] [--set KEY=VALUE] [--cache C]
+    python scripts/gap_dem_suite.py --out DIR [--only withheld_a,withheld_c] [--set KEY=VALUE] [--cache C] [--data D]
     python scripts/gap_dem_suite.py --sizes      # the planted effects' sizes (no simulation)
     python scripts/gap_dem_suite.py --scatter '{"breakage": 0.1}' [--cache C]   # sample scatter with an effect
 
@@ -36,7 +36,7 @@ def table(rows) -> str:
     return "\n".join(lines) + "\n"
 
 
-def effect_sizes() -> str:
+def effect_sizes(data=None) -> str:
     """Per dataset and pressure, the RMS of the scaled difference (10 load steps of q and
     eps_v, each curve's own scales) between its curve and that of the dataset without an
     effect (same sample, seed 7): the planted effect's size, to set against the noise
@@ -47,7 +47,7 @@ def effect_sizes() -> str:
     from tidem.calibrate.objective import LoadSteps
     from tidem.gap.withheld import dem_suite_files
 
-    files, truth = dem_suite_files()
+    files, truth = dem_suite_files(data)
     units = {"stress": "kPa", "strain": "percent"}
     none = next(p for p in files if truth[p.name]["effect"] is None)
     base = {c.sigma3: c for c in read_curves(none, units)}
@@ -73,24 +73,26 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a setting of the gap_biaxial_2d_dem case, e.g. diagnosis.search=1 (repeatable)")
     ap.add_argument("--cache", type=Path, help="the point cache (default DIR/cache)")
+    ap.add_argument("--data", type=Path, help="the datasets' folder (default: the shipped tidem/data/gap/dem; "
+                                              "scripts/make_withheld_data.py --simulator dem makes others)")
     ap.add_argument("--sizes", action="store_true", help="print the planted effects' sizes per pressure and stop")
     ap.add_argument("--scatter", metavar="JSON",
                     help="print as JSON the sample-to-sample scatter per pressure (seeds 1-4) at the case's start "
                          "with these effect parameters set (an effect's dose, e.g. '{\"breakage\": 0.1}') and stop")
     a = ap.parse_args(argv)
     if a.sizes:
-        return print(effect_sizes())
+        return print(effect_sizes(a.data))
     if a.scatter:
         from tidem.gap.withheld import dem_sample_scatter
 
         doses = json.loads(a.scatter)
-        scatter = dem_sample_scatter(doses, cache=a.cache)
+        scatter = dem_sample_scatter(doses, cache=a.cache, overrides=a.set, data=a.data)
         return print(json.dumps({"doses": doses, "scatter": {f"{p / 1e3:g} kPa": round(v, 4)
                                                               for p, v in scatter.items()}}))
     if a.out is None:
         ap.error("--out is required")
     a.out.mkdir(parents=True, exist_ok=True)
-    rows = diagnose_dem_suite(a.out, set(a.only.split(",")) - {""}, overrides=a.set, cache=a.cache)
+    rows = diagnose_dem_suite(a.out, set(a.only.split(",")) - {""}, overrides=a.set, cache=a.cache, data=a.data)
     (a.out / "suite.json").write_text(json.dumps(rows, indent=2, default=float) + "\n")
     (a.out / "suite.md").write_text(table(rows))
     print(table(rows))

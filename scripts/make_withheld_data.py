@@ -1,7 +1,7 @@
 """Write the withheld-effect datasets as measured-curve CSVs (calibration layout, kPa, percent).
 
     python scripts/make_withheld_data.py --out DIR [--noise 0.01] [--seed 1]
-    python scripts/make_withheld_data.py --simulator dem --out DIR [--only a,b]
+    python scripts/make_withheld_data.py --simulator dem --out DIR [--only a,b] [--set KEY=VALUE]
 
 closed_form (tidem.gap.withheld.suite): one file per dataset, DIR/withheld_<label>.csv:
 each catalogued effect at its two strengths, no effect (withheld_none.csv) and one effect
@@ -14,6 +14,8 @@ the lab: section of the gap_biaxial_2d_dem case on a sample of its own (lab seed
 100, 200 and 400 kPa, resampled to 41 points from 0 to 2 % axial strain.  Blind names
 DIR/withheld_a.csv, withheld_b.csv, ...: which effect each holds (and its strength) is
 written only to the sidecar DIR/truth.json.  About a minute per dataset on one core.
+``--set lab.specimen.size=[0.072,0.144]``: another setting of that case (repeatable), for
+data to diagnose with the same setting (``scripts/gap_dem_suite.py --data DIR --set ...``).
 """
 
 import argparse
@@ -37,10 +39,10 @@ def _resampled(curves):
                   source=c.source) for c in curves]
 
 
-def dem(out: Path, only=None):
+def dem(out: Path, only=None, overrides=()):
     from tidem.gap.case import load_gap_case, resolve_gap_case
 
-    lab = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"))["lab"]
+    lab = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), overrides)["lab"]
     truth = json.loads((out / "truth.json").read_text()) if (out / "truth.json").is_file() else {}
     for letter, data in zip(string.ascii_lowercase, dem_suite()):
         if only and letter not in only:
@@ -60,10 +62,12 @@ def main(argv=None):
     ap.add_argument("--noise", type=float, default=0.01)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--only", default="", help="dem: the letters of the datasets to make (default: all)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="dem: a setting of the gap_biaxial_2d_dem case, e.g. lab.specimen.size=[0.072,0.144]")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.simulator == "dem":
-        return dem(a.out, set(a.only.split(",")) - {""})
+        return dem(a.out, set(a.only.split(",")) - {""}, a.set)
     for data in suite(a.noise, a.seed):
         path = a.out / f"withheld_{data.label}.csv"
         write_curves(path, withheld_curves(data), comment=f"tidem.gap.withheld: {data} (closed-form effect model)")

@@ -113,12 +113,14 @@ def dem_withheld_curves(data: Withheld, lab: dict, pressures=DEM_PRESSURES) -> l
                   source=f"DEM withheld {data.label}") for c in runs]
 
 
-def dem_suite_files():
-    """The shipped DEM datasets (tidem/data/gap/dem/withheld_*.csv) and their sidecar truth."""
+def dem_suite_files(folder=None):
+    """The DEM datasets of ``folder`` (default: the shipped ones, tidem/data/gap/dem/),
+    withheld_*.csv, and their sidecar truth."""
     import json
     from importlib import resources
+    from pathlib import Path
 
-    folder = resources.files("tidem") / "data" / "gap" / "dem"
+    folder = resources.files("tidem") / "data" / "gap" / "dem" if folder is None else Path(folder)
     truth = json.loads((folder / "truth.json").read_text(encoding="utf-8"))
     return sorted(p for p in folder.iterdir() if p.name.startswith("withheld_") and p.name.endswith(".csv")), truth
 
@@ -135,8 +137,9 @@ def as_issue_asks(truth: dict, s: dict) -> bool:
     return best["effect"] == truth["effect"] and best["held_out_rms"] <= 0.5 * s["base"]["held_out"]["rms"]
 
 
-def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None) -> list[dict]:
-    """The gap_biaxial_2d_dem diagnosis of every DEM dataset (``only``: those stems), blind
+def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None, data=None) -> list[dict]:
+    """The gap_biaxial_2d_dem diagnosis of every DEM dataset (``only``: those stems;
+    ``data``: their folder, default the shipped one), blind
     (the case reads the CSV only), each in out/<stem>/, all on one point cache out/cache
     (the screen's points are shared; ``cache``: another folder); ``overrides``: more
     ``key.path=value`` settings of the case; per dataset a row of the outcome against the truth."""
@@ -146,7 +149,7 @@ def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None) -> lis
     from .case import load_gap_case, resolve_gap_case, run_gap
 
     out = Path(out)
-    files, truth = dem_suite_files()
+    files, truth = dem_suite_files(data)
     rows = []
     for path in files:
         stem = path.name[:-4]
@@ -166,7 +169,7 @@ def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None) -> lis
     return rows
 
 
-def dem_sample_scatter(doses: dict, seeds=(2, 3, 4), cache=None) -> dict:
+def dem_sample_scatter(doses: dict, seeds=(2, 3, 4), cache=None, overrides=(), data=None) -> dict:
     """Per confining pressure, the scatter between samples of gap_biaxial_2d_dem's DEM
     response at its start (the case's initial parameters) with ``doses`` set (effect
     parameters, ``{}`` for none): the RMS over every pair of its
@@ -175,7 +178,8 @@ def dem_sample_scatter(doses: dict, seeds=(2, 3, 4), cache=None) -> dict:
     and scales).  With an effect's dose it says how far the effect's
     response is the sample's rather than the effect's: an effect whose scatter is as
     large as its size (``scripts/gap_dem_suite.py --sizes``) at a pressure cannot be
-    told from noise there (docs/gap.md, "The DEM withheld-effect suite")."""
+    told from noise there (docs/gap.md, "The DEM withheld-effect suite").  ``overrides``:
+    settings of the case; ``data``: the datasets' folder (:func:`dem_suite_files`)."""
     from pathlib import Path
 
     from ..calibrate.cache import PointCache
@@ -183,9 +187,9 @@ def dem_sample_scatter(doses: dict, seeds=(2, 3, 4), cache=None) -> dict:
     from .case import _curves, _make_sim, load_gap_case, resolve_gap_case
     from .diagnosis import _Evaluator, seed_noise
 
-    files, truth = dem_suite_files()
+    files, truth = dem_suite_files(data)
     none = next(p for p in files if truth[p.name]["effect"] is None)
-    case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={none}"])
+    case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={none}", *overrides])
     curves, _ = _curves(case)
     cache = PointCache(None if cache is None else Path(cache))
     makers = [_make_sim(case, curves)] + [_make_sim(case, curves, s) for s in seeds]
