@@ -219,17 +219,11 @@ def test_screen_search_simulates_scan_doses_and_keeps_the_best_calibration_fit()
     assert three["simulations"] > one["simulations"]       # the searched doses cost simulations
 
 
-def test_point_cache_holds_one_entry_per_pressure(tmp_path):
-    # A point simulated at 200 and 400 kPa serves a part at 200 kPa alone from the cache,
-    # and a part at 100 and 400 kPa simulates 100 kPa only (each pressure's curve is its
-    # own shear, tidem.gap.diagnosis._Evaluator); the curves come back in the part's order.
-    from tidem.calibrate.cache import PointCache
-    from tidem.gap.diagnosis import _Evaluator
-
-    ran = []
-
+def _counted_model(ran: list, **kwargs):
+    """``make(pressures)`` for the closed-form model that appends the pressures of every
+    simulation it runs to ``ran``."""
     def make(pressures):
-        model = EffectModel(tuple(pressures), max_strain=0.02, points=21)
+        model = EffectModel(tuple(pressures), **kwargs)
 
         class Counted:
             key = model.key
@@ -238,7 +232,18 @@ def test_point_cache_holds_one_entry_per_pressure(tmp_path):
                 ran.append(tuple(pressures))
                 return model(values)
         return Counted()
+    return make
 
+
+def test_point_cache_holds_one_entry_per_pressure(tmp_path):
+    # A point simulated at 200 and 400 kPa serves a part at 200 kPa alone from the cache,
+    # and a part at 100 and 400 kPa simulates 100 kPa only (each pressure's curve is its
+    # own shear, tidem.gap.diagnosis._Evaluator); the curves come back in the part's order.
+    from tidem.calibrate.cache import PointCache
+    from tidem.gap.diagnosis import _Evaluator
+
+    ran = []
+    make = _counted_model(ran, max_strain=0.02, points=21)
     cache = PointCache(tmp_path)
     values = {"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}
     both = _Evaluator(make, (200e3, 400e3), cache)(values)
@@ -265,22 +270,11 @@ def test_cross_validation_holds_each_pressure_out_and_pools_the_folds(tmp_path):
 
     start = [Parameter("kn", 4.5e7, 1e7, 2e8), Parameter("ks_kn", 0.55, 0.05, 1.0), Parameter("mu", 0.45, 0.05, 1.5)]
     curves = withheld_curves(Withheld("rolling_resistance", 0.3), pressures=(100e3, 200e3, 400e3))
-    shears = []
-
-    def make(pressures):
-        model = EffectModel(tuple(pressures), max_strain=0.05 * 1.001, points=101)
-
-        class Counted:
-            key = model.key
-
-            def __call__(self, values):
-                shears.append(len(pressures))
-                return model(values)
-        return Counted()
-
+    ran = []
+    make = _counted_model(ran, max_strain=0.05 * 1.001, points=101)
     options = Options(fitter="screen", refine=False)
     one = diagnose(curves, make, start, catalogue(), [400e3], options, PointCache(tmp_path / "one"))
-    single, shears[:] = sum(shears), []
+    single, ran[:] = sum(map(len, ran)), []
     cv = diagnose(curves, make, start, catalogue(), "each", options, PointCache(tmp_path / "cv"))
     folds = cv["folds"]
     assert [f["held_out_pressures"] for f in folds] == [[100e3], [200e3], [400e3]]
@@ -291,7 +285,6 @@ def test_cross_validation_holds_each_pressure_out_and_pools_the_folds(tmp_path):
     assert best["effect"] == "rolling_resistance" and best["helps"]
     assert all(f["ranking"][0]["effect"] == "rolling_resistance" for f in folds)
     assert best["held_out_rms"] < 0.2 * cv["base"]["held_out"]["rms"]
-    print("pressure-curves simulated: single split", single, "cross-validation", sum(shears))
-    assert sum(shears) < 3 * single
+    assert sum(map(len, ran)) < 3 * single
     with pytest.raises(CaseError, match=r"holdout\.pressures"):
         load_gap_case({"data": {"withheld": {"effect": None}}, "holdout": {"pressures": "all"}})
