@@ -286,5 +286,14 @@ def test_cross_validation_holds_each_pressure_out_and_pools_the_folds(tmp_path):
     assert all(f["ranking"][0]["effect"] == "rolling_resistance" for f in folds)
     assert best["held_out_rms"] < 0.2 * cv["base"]["held_out"]["rms"]
     assert sum(map(len, ran)) < 3 * single
+    # the report: every curve out of fold, each fold's base, each effect's strength by fold
+    from tidem.gap.report import write_outputs
+
+    s = write_outputs(tmp_path / "report", {"name": "cv", "effects": list(EFFECTS), "simulator": "closed_form"},
+                      "withheld", curves, cv)
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "held out in turn" in text and "| 200 kPa | " in text and "(by fold)" in text
+    assert len(json.loads((tmp_path / "report" / "gap.json").read_text())["folds"]) == 3
+    assert all((tmp_path / "report" / name).is_file() for name in s["pictures"])
     with pytest.raises(CaseError, match=r"holdout\.pressures"):
         load_gap_case({"data": {"withheld": {"effect": None}}, "holdout": {"pressures": "all"}})
