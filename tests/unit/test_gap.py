@@ -155,7 +155,6 @@ def test_dem_gap_case_loads_and_its_data_name_no_effect():
         load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"fitter": "nope"}})
 
 
-
 def test_case_scan_doses_replace_the_catalogue_scan_of_the_effects_named():
     # diagnosis.scan sets the screen's doses per effect (a box that holds larger grains
     # takes larger size factors); effects it does not name keep the catalogue's scan, and
@@ -171,6 +170,7 @@ def test_case_scan_doses_replace_the_catalogue_scan_of_the_effects_named():
         load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"scan": {"shape": [1.0]}}})
     with pytest.raises(CaseError, match="diagnosis"):
         load_gap_case({"data": {"withheld": {"effect": None}}, "diagnosis": {"scan": [1.0]}})
+
 
 def test_seed_noise_is_the_rms_over_every_pair_of_samples():
     # Three samples of a curve (own, and repeats shifted by +-0.1 q_peak): the pairs differ

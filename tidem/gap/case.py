@@ -88,17 +88,17 @@ def load_gap_case(path_or_dict, overrides=(), smoke: bool = False) -> dict:
     for name, spec in data["parameters"].items():
         if not isinstance(spec, dict) or "initial" not in spec:
             raise CaseError(f"parameters.{name}", "needs initial (and optionally lower, upper)")
-    held = (data.get("holdout") or {}).get("pressures")
-    if isinstance(held, str) and held != "each":
-        raise CaseError("holdout.pressures", f"a list of pressures or 'each', got {held!r}")
+    from .diagnosis import EACH, Options
     from .effects import EFFECTS
+
+    held = (data.get("holdout") or {}).get("pressures")
+    if isinstance(held, str) and held != EACH:
+        raise CaseError("holdout.pressures", f"a list of pressures or {EACH!r}, got {held!r}")
 
     data["effects"] = list(data.get("effects") or EFFECTS)
     for k, name in enumerate(data["effects"]):
         if name not in EFFECTS:
             raise CaseError(f"effects[{k}]", f"{name!r} is not in the catalogue ({', '.join(EFFECTS)})")
-    from .diagnosis import Options
-
     scan = (data.get("diagnosis") or {}).get("scan")
     for name in (scan if isinstance(scan, dict) else {}):
         if name not in EFFECTS:

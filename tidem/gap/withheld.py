@@ -169,12 +169,12 @@ def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None, data=N
     return rows
 
 
-def dem_sample_scatter(doses: dict, seeds=(2, 3, 4), cache=None, overrides=(), data=None) -> dict:
+def dem_sample_scatter(doses: dict, seeds=None, cache=None, overrides=(), data=None) -> dict:
     """Per confining pressure, the scatter between samples of gap_biaxial_2d_dem's DEM
     response at its start (the case's initial parameters) with ``doses`` set (effect
     parameters, ``{}`` for none): the RMS over every pair of its
-    own sample (lab seed 1) and the repeat samples ``seeds`` of the scaled load-step
-    difference (:func:`tidem.gap.diagnosis.seed_noise`, on the no-effect dataset's curves
+    own sample (lab seed 1) and the repeat samples ``seeds`` (default: the case's
+    ``diagnosis.seeds``) of the scaled load-step difference (:func:`tidem.gap.diagnosis.seed_noise`, on the no-effect dataset's curves
     and scales).  With an effect's dose it says how far the effect's
     response is the sample's rather than the effect's: an effect whose scatter is as
     large as its size (``scripts/gap_dem_suite.py --sizes``) at a pressure cannot be
@@ -185,18 +185,20 @@ def dem_sample_scatter(doses: dict, seeds=(2, 3, 4), cache=None, overrides=(), d
     from ..calibrate.cache import PointCache
     from ..calibrate.objective import LoadSteps
     from .case import _curves, _make_sim, load_gap_case, resolve_gap_case
-    from .diagnosis import _Evaluator, seed_noise
+    from .diagnosis import Options, _Evaluator, seed_noise
 
     files, truth = dem_suite_files(data)
     none = next(p for p in files if truth[p.name]["effect"] is None)
     case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={none}", *overrides])
     curves, _ = _curves(case)
     cache = PointCache(None if cache is None else Path(cache))
+    options = Options(**case["diagnosis"])
+    seeds = options.seeds if seeds is None else seeds
     makers = [_make_sim(case, curves)] + [_make_sim(case, curves, s) for s in seeds]
     values = {**{n: float(spec["initial"]) for n, spec in case["parameters"].items()}, **doses}
     out = {}
     for c in sorted(curves, key=lambda c: c.sigma3):
-        steps = {"held_out": LoadSteps([c], 10, ("q", "eps_v"))}
+        steps = {"held_out": LoadSteps([c], options.load_steps, tuple(options.targets))}
         own, *reps = [{"held_out": _Evaluator(m, (c.sigma3,), cache)} for m in makers]
         out[c.sigma3] = seed_noise(steps, own, reps, values)
     return out
