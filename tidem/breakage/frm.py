@@ -404,6 +404,7 @@ class FragmentReplacement:
         self.relax_steps = int(relax_steps)
         self.clamp_speed = clamp_speed
         self.materials = materials
+        self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.reserve_factor = float(reserve)
         self.unit_centres, self.unit_radii = apollonian.fragment_set(world.dim, central)
@@ -447,8 +448,12 @@ class FragmentReplacement:
 
     def reset(self):
         """Forget the events, generations and strengths (a new test on a restored
-        sample); the next :meth:`attach` draws the strengths afresh."""
+        sample); the next :meth:`attach` draws the strengths afresh, from the random
+        generator restarted at ``seed``: a test's strengths and fragment orientations
+        are the same whichever tests ran on the sample before it (each confining
+        pressure of a lab case is then its own, reproducible alone)."""
         self.detach()
+        self.rng = np.random.default_rng(self.seed)
         self.events = []
         self.strength = np.zeros(0)
         self.generation = np.zeros(0, np.int32)
