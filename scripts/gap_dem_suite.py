@@ -3,6 +3,7 @@
     python scripts/gap_dem_suite.py --out DIR [--only withheld_a,withheld_c] [--set KEY=VALUE] [--cache C] [--data D]
     python scripts/gap_dem_suite.py --sizes      # the planted effects' sizes (no simulation)
     python scripts/gap_dem_suite.py --scatter '{"breakage": 0.1}' [--cache C]   # sample scatter with an effect
+    python scripts/gap_dem_suite.py --mean-effect '{"size_factor": 2}' --seeds 2,3,4,5,6   # its part beyond the scatter
 
 Each dataset of tidem/data/gap/dem/ is diagnosed blind (the case reads only its CSV), in
 DIR/<dataset>/ (report.md, gap.json, PNGs), all with one point cache DIR/cache, so the
@@ -77,18 +78,33 @@ def main(argv=None):
                                               "scripts/make_withheld_data.py --simulator dem makes others)")
     ap.add_argument("--sizes", action="store_true", help="print the planted effects' sizes per pressure and stop")
     ap.add_argument("--scatter", metavar="JSON",
-                    help="print as JSON the sample-to-sample scatter per pressure (seeds 1-4) at the case's start "
+                    help="print as JSON the sample-to-sample scatter per pressure (lab seed 1 and --seeds) at the case's start "
                          "with these effect parameters set (an effect's dose, e.g. '{\"breakage\": 0.1}') and stop")
+    ap.add_argument("--mean-effect", metavar="JSON",
+                    help="print as JSON per pressure the effect of these parameters on the mean of the samples "
+                         "against the mean without them, the part of it the samples' scatter accounts for and "
+                         "the systematic rest (tidem.gap.withheld.dem_mean_effect), and stop")
+    ap.add_argument("--seeds", help="--scatter, --mean-effect: the repeat samples' lab seeds, e.g. 2,3,4,5,6 "
+                                    "(default: the case's diagnosis.seeds)")
     a = ap.parse_args(argv)
     if a.sizes:
         return print(effect_sizes(a.data))
+    seeds = None if a.seeds is None else [int(s) for s in a.seeds.split(",")]
     if a.scatter:
         from tidem.gap.withheld import dem_sample_scatter
 
         doses = json.loads(a.scatter)
-        scatter = dem_sample_scatter(doses, cache=a.cache, overrides=a.set, data=a.data)
+        scatter = dem_sample_scatter(doses, seeds, cache=a.cache, overrides=a.set, data=a.data)
         return print(json.dumps({"doses": doses, "scatter": {f"{p / 1e3:g} kPa": round(v, 4)
                                                               for p, v in scatter.items()}}))
+    if a.mean_effect:
+        from tidem.gap.withheld import dem_mean_effect
+
+        doses = json.loads(a.mean_effect)
+        effect = dem_mean_effect(doses, seeds, cache=a.cache, overrides=a.set, data=a.data)
+        return print(json.dumps({"doses": doses, "mean_effect": {
+            f"{p / 1e3:g} kPa": {k: (round(v, 4) if isinstance(v, float) else v) for k, v in e.items()}
+            for p, e in effect.items()}}))
     if a.out is None:
         ap.error("--out is required")
     a.out.mkdir(parents=True, exist_ok=True)

@@ -194,6 +194,24 @@ def test_seed_noise_is_the_rms_over_every_pair_of_samples():
     assert seed_noise(steps, own, reps, {}) == pytest.approx(np.sqrt(0.02), rel=1e-9)
 
 
+def test_mean_effect_separates_a_shift_of_the_mean_from_the_samples_scatter():
+    # Four samples, each load step scattered by -1.5, -0.5, 0.5, 1.5 (x 0.1; variance
+    # 5/3 x 0.01 with n - 1), the effect a shift of 0.3 on every sample: the means differ
+    # by 0.3, the scatter alone gives sqrt(2 x (5/3) x 0.01 / 4) = 0.0913, and the rest is
+    # sqrt(0.09 - 0.00833) = 0.2858.  A second set of samples with no shift but its own
+    # scatter leaves no systematic part where its mean difference is within the noise.
+    from tidem.gap.withheld import mean_effect
+
+    spread = 0.1 * np.array([-1.5, -0.5, 0.5, 1.5])[:, None] * np.ones((1, 10))
+    m = mean_effect(spread + 0.3, spread)
+    assert m["samples"] == 4 and m["effect"] == pytest.approx(0.3, rel=1e-12)
+    assert m["noise"] == pytest.approx(np.sqrt(2 * (5 / 3) * 0.01 / 4), rel=1e-12)
+    assert m["systematic"] == pytest.approx(np.sqrt(0.09 - 2 * (5 / 3) * 0.01 / 4), rel=1e-12)
+    other = spread[[1, 0, 3, 2]] + 0.02          # the same scatter, means 0.02 apart
+    m = mean_effect(other, spread)
+    assert m["effect"] == pytest.approx(0.02, rel=1e-9) and m["effect"] < m["noise"] and m["systematic"] == 0.0
+
+
 def test_screen_search_simulates_scan_doses_and_keeps_the_best_calibration_fit():
     # diagnosis.search on the closed-form model with mu_r = 0.3 planted, 400 kPa held out:
     # the candidates are the interpolated optimum and the fits at the scan doses (0.05,

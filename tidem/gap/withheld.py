@@ -20,7 +20,8 @@ from .model import EffectModel
 
 __all__ = ["Withheld", "suite", "withheld_curves", "BASE_TRUTH", "PRESSURES", "UNCATALOGUED", "dem_suite",
            "dem_withheld_curves", "DEM_SEED", "DEM_PRESSURES", "DEM_STRENGTHS", "dem_suite_files",
-           "as_issue_asks", "diagnose_dem_suite", "dem_sample_scatter"]
+           "as_issue_asks", "diagnose_dem_suite", "dem_sample_scatter", "dem_mean_effect",
+           "mean_effect"]
 
 BASE_TRUTH = {"kn": 5e7, "ks_kn": 0.5, "mu": 0.5}
 PRESSURES = (50e3, 100e3, 200e3, 400e3)
@@ -87,8 +88,10 @@ def dem_suite() -> list[Withheld]:
     return out
 
 
-def dem_withheld_curves(data: Withheld, lab: dict, pressures=DEM_PRESSURES) -> list[Curve]:
-    """``data`` made by DEM: the resolved ``lab`` case on the sample of seed ``data.seed``."""
+def dem_withheld_curves(data: Withheld, lab: dict, pressures=None) -> list[Curve]:
+    """``data`` made by DEM: the resolved ``lab`` case on the sample of seed ``data.seed``,
+    at ``pressures`` (default: the lab case's ``test.sigma3``, DEM_PRESSURES in the
+    shipped case)."""
     import copy
 
     from ..io import load_case
@@ -98,6 +101,7 @@ def dem_withheld_curves(data: Withheld, lab: dict, pressures=DEM_PRESSURES) -> l
     case = copy.deepcopy(lab)
     case["seed"] = data.seed
     case = load_case(case)
+    pressures = tuple(case["test"]["sigma3"]) if pressures is None else tuple(pressures)
     sim = lambda p: DemEffects(CrushableLabSimulator(case, pressures=tuple(p)), tuple(DEM_STRENGTHS))
     values = dict(BASE_TRUTH)
     if data.effect == "uncatalogued":
@@ -169,6 +173,34 @@ def diagnose_dem_suite(out, only=(), log=print, overrides=(), cache=None, data=N
     return rows
 
 
+def _dem_samples(seeds, cache, overrides, data):
+    """gap_biaxial_2d_dem on the no-effect dataset's curves: its options, its start
+    values, and per pressure the load steps and the evaluators of its own sample (lab
+    seed 1) and of the repeat samples ``seeds`` (default: the case's
+    ``diagnosis.seeds``), all behind one point cache."""
+    from pathlib import Path
+
+    from ..calibrate.cache import PointCache
+    from ..calibrate.objective import LoadSteps
+    from .case import _curves, _make_sim, load_gap_case, resolve_gap_case
+    from .diagnosis import Options, _Evaluator
+
+    files, truth = dem_suite_files(data)
+    none = next(p for p in files if truth[p.name]["effect"] is None)
+    case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={none}", *overrides])
+    curves, _ = _curves(case)
+    cache = PointCache(None if cache is None else Path(cache))
+    options = Options(**case["diagnosis"])
+    seeds = options.seeds if seeds is None else seeds
+    makers = [_make_sim(case, curves)] + [_make_sim(case, curves, s) for s in seeds]
+    start = {n: float(spec["initial"]) for n, spec in case["parameters"].items()}
+    per_pressure = {}
+    for c in sorted(curves, key=lambda c: c.sigma3):
+        steps = {"held_out": LoadSteps([c], options.load_steps, tuple(options.targets))}
+        per_pressure[c.sigma3] = (steps, [{"held_out": _Evaluator(m, (c.sigma3,), cache)} for m in makers])
+    return start, per_pressure
+
+
 def dem_sample_scatter(doses: dict, seeds=None, cache=None, overrides=(), data=None) -> dict:
     """Per confining pressure, the scatter between samples of gap_biaxial_2d_dem's DEM
     response at its start (the case's initial parameters) with ``doses`` set (effect
@@ -180,25 +212,43 @@ def dem_sample_scatter(doses: dict, seeds=None, cache=None, overrides=(), data=N
     large as its size (``scripts/gap_dem_suite.py --sizes``) at a pressure cannot be
     told from noise there (docs/gap.md, "The DEM withheld-effect suite").  ``overrides``:
     settings of the case; ``data``: the datasets' folder (:func:`dem_suite_files`)."""
-    from pathlib import Path
+    from .diagnosis import seed_noise
 
-    from ..calibrate.cache import PointCache
-    from ..calibrate.objective import LoadSteps
-    from .case import _curves, _make_sim, load_gap_case, resolve_gap_case
-    from .diagnosis import Options, _Evaluator, seed_noise
+    start, per_pressure = _dem_samples(seeds, cache, overrides, data)
+    values = {**start, **doses}
+    return {p: seed_noise(steps, own, reps, values) for p, (steps, (own, *reps)) in per_pressure.items()}
 
-    files, truth = dem_suite_files(data)
-    none = next(p for p in files if truth[p.name]["effect"] is None)
-    case = load_gap_case(resolve_gap_case("gap_biaxial_2d_dem"), [f"data.file={none}", *overrides])
-    curves, _ = _curves(case)
-    cache = PointCache(None if cache is None else Path(cache))
-    options = Options(**case["diagnosis"])
-    seeds = options.seeds if seeds is None else seeds
-    makers = [_make_sim(case, curves)] + [_make_sim(case, curves, s) for s in seeds]
-    values = {**{n: float(spec["initial"]) for n, spec in case["parameters"].items()}, **doses}
+
+def mean_effect(on, off) -> dict:
+    """How much of an effect is the effect's and not the sample's, from the scaled
+    load-step responses ``on`` and ``off`` (samples x load steps) of the same samples
+    with the effect and without: ``effect``, the RMS over the load steps of the
+    difference of the two means; ``noise``, what the samples' scatter alone gives it (the
+    standard error of that difference: each load step's variances over the samples /
+    their number); ``systematic`` = sqrt(effect^2 - noise^2) (0 below), the effect on a
+    sample without scatter; ``samples``, their number."""
+    on, off = np.atleast_2d(np.asarray(on, float)), np.atleast_2d(np.asarray(off, float))
+    n = len(on)
+    effect = float(np.sqrt(np.mean((on.mean(0) - off.mean(0)) ** 2)))
+    noise = float(np.sqrt(np.mean((on.var(0, ddof=1) + off.var(0, ddof=1)) / n))) if n > 1 else float("nan")
+    return {"effect": effect, "noise": noise, "systematic": float(np.sqrt(max(effect ** 2 - noise ** 2, 0.0))),
+            "samples": n}
+
+
+def dem_mean_effect(doses: dict, seeds=None, cache=None, overrides=(), data=None) -> dict:
+    """Per confining pressure, :func:`mean_effect` of ``doses`` on the samples of
+    :func:`dem_sample_scatter` (lab seed 1 and ``seeds``) at the case's start, with
+    ``scatter``, their pairwise scatter with the doses set.  The single-sample sizes of
+    ``scripts/gap_dem_suite.py --sizes`` hold the scatter; this separates it out
+    (docs/gap.md: of grain-size up-scaling almost nothing is left)."""
+    from .diagnosis import seed_noise
+
+    start, per_pressure = _dem_samples(seeds, cache, overrides, data)
     out = {}
-    for c in sorted(curves, key=lambda c: c.sigma3):
-        steps = {"held_out": LoadSteps([c], options.load_steps, tuple(options.targets))}
-        own, *reps = [{"held_out": _Evaluator(m, (c.sigma3,), cache)} for m in makers]
-        out[c.sigma3] = seed_noise(steps, own, reps, values)
+    for p, (steps, evaluators) in per_pressure.items():
+        part = steps["held_out"]
+        scaled = lambda values: [part.response(e["held_out"](values)) / part.scales for e in evaluators]
+        own, *reps = evaluators
+        out[p] = {**mean_effect(scaled({**start, **doses}), scaled(start)),
+                  "scatter": seed_noise(steps, own, reps, {**start, **doses})}      # the same points, cached
     return out
