@@ -368,14 +368,16 @@ class FragmentReplacement:
     ``central``: 2D, add the small central gap disk to the set.  ``growth``:
     "free" (fragments grow into the free space only), "capped" (into it plus
     ``growth_overlap`` of their radius per stage) or "full" (to the size of
-    their mass whatever they overlap); see the module's doc.
+    their mass whatever they overlap); see the module's doc.  ``stress``: the
+    :class:`ParticleStress` of another fragment replacement of the same World to
+    use (its fields and kernels; default: one of its own).
     """
 
     def __init__(self, world, strength: WeibullStrength | dict | None = None, d_min: float = 0.0,
                  check_every: int = 50, expand_stages: int = 4, expand_interval: int = 20,
                  relax_steps: int = 100, clamp_speed: float | None = None, materials=None,
                  seed: int = 0, reserve: float = 2.0, central: bool = False,
-                 growth: str = "free", growth_overlap: float = 0.02):
+                 growth: str = "free", growth_overlap: float = 0.02, stress=None):
         if isinstance(strength, dict):
             strength = WeibullStrength(**strength)
         self.strength_law = strength or WeibullStrength()
@@ -409,7 +411,7 @@ class FragmentReplacement:
         self.reserve_factor = float(reserve)
         self.unit_centres, self.unit_radii = apollonian.fragment_set(world.dim, central)
         self.growth = apollonian.expansion_factor(self.unit_radii, world.dim)
-        self.stress = ParticleStress(world)
+        self.stress = stress if stress is not None else ParticleStress(world)
         self.events: list[dict] = []
         self.strength = np.zeros(0)       # each particle's drawn strength, by id
         self.generation = np.zeros(0, np.int32)

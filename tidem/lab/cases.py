@@ -290,9 +290,10 @@ def make_test(case: dict, sample, run: Run):
 
 
 # ---------------------------------------------------------------------- breakage
-def fragment_replacement(world, breakage: dict, material: str, seed: int):
+def fragment_replacement(world, breakage: dict, material: str, seed: int, stress=None):
     """The fragment replacement (not attached) of a resolved ``breakage:`` section for
-    the particles of ``material``; a bad value is a one-line case error."""
+    the particles of ``material`` (``stress``: the particle-stress kernels of an earlier
+    one of the same World to reuse); a bad value is a one-line case error."""
     from ..breakage import FragmentReplacement, WeibullStrength
 
     b = breakage
@@ -302,7 +303,7 @@ def fragment_replacement(world, breakage: dict, material: str, seed: int):
             d_min=b["d_min"], check_every=b["check_every"], expand_stages=b["expand_stages"],
             expand_interval=b["expand_interval"], relax_steps=b["relax_steps"],
             clamp_speed=b["clamp_speed"], materials=[material], seed=seed,
-            reserve=b["reserve"], growth=b["growth"], growth_overlap=b["growth_overlap"])
+            reserve=b["reserve"], growth=b["growth"], growth_overlap=b["growth_overlap"], stress=stress)
     except ValueError as exc:
         raise CaseError("breakage", str(exc)) from None
 
@@ -311,14 +312,23 @@ def start_breakage(case: dict, sample):
     """Crushable particles for one run (``breakage.model: frm``): the fragment
     replacement of the sample's World attached (kept on the sample and reset, so
     every run reuses its kernels), with the gradation it starts from; None when
-    the particles do not break."""
+    the particles do not break.  A run whose ``breakage:`` section or seed differs
+    from the one the kept replacement was made for (a calibration or gap point at
+    another Weibull strength, on the same prepared sample) gets a replacement of its
+    own, on the same kernels."""
+    import json
+
     b = case.get("breakage") or {}
     if b.get("model", "none") != "frm":
         return None
+    settings = json.dumps([b, case["seed"], sample.material], sort_keys=True, default=str)
     frm = getattr(sample, "fragment_replacement", None)
-    if frm is None:
-        frm = fragment_replacement(sample.world, b, sample.material, case["seed"])
-        sample.fragment_replacement = frm
+    if frm is None or getattr(sample, "fragment_settings", None) != settings:
+        if frm is not None:
+            frm.detach()
+        frm = fragment_replacement(sample.world, b, sample.material, case["seed"],
+                                   stress=None if frm is None else frm.stress)
+        sample.fragment_replacement, sample.fragment_settings = frm, settings
     frm.reset()
     frm.attach()
     w = sample.world
