@@ -16,10 +16,10 @@ breakage lowers the friction angle of rockfill):
   ``growth: full`` reading of seed 003, took it from 0.310 to 0.384 at 300 kPa
   and sigma3 to 3.6 times its target).
 
-Measured (python -m pytest -m slow -s tests/physics/test_frm_triaxial.py, 4 to 15
-min on two shared cores, as loaded): 7 and 31 breakages, B_m 0.079 and 0.308, peak angles 22.4
-and 15.7 deg crushable against 23.6 and 30.2 deg unbreakable, sigma3 within
-0.7 % and 2.6 %.
+Measured (the same four runs by scripts/frm_triaxial.py --smoke with these overrides,
+docs/breakage/frm.md; this test takes 2 to 15 min on two shared cores, as loaded): 7 and 30 breakages, B_m 0.079 and 0.319, peak angles
+22.1 and 17.9 deg crushable against 23.6 and 30.2 deg unbreakable, sigma3 within 0.03 % and
+2.7 %, porosity at the start of the shear 0.392 / 0.390 and 0.314 / 0.309.
 """
 import pytest
 
