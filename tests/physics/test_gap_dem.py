@@ -19,11 +19,13 @@ FILES, TRUTH = dem_suite_files()
 
 # Measured (docs/gap.md, "The DEM withheld-effect suite"): these miss the outcome.
 MISSED = {
-    "withheld_d": "breakage 0.08 acts at the calibration pressures; at the held-out 100 kPa the refitted base "
-                  "meets the data (0.085): none needed",
-    "withheld_e": "breakage 0.12: ranked first but 15 % less held-out RMS (0.193 -> 0.163)",
-    "withheld_f": "size factor 2: the kept up-scaled packing (1.5) misses 100 kPa worse than the base (0.53 vs 0.39)",
-    "withheld_g": "size factor 3: the kept up-scaled packing (2.5) misses 100 kPa worse than the base (0.50 vs 0.28)",
+    "withheld_d": "breakage 0.08 acts at the calibration pressures; ranked first, but at the held-out 100 kPa "
+                  "the refitted base meets the data (0.130 within 0.168): none needed",
+    "withheld_e": "breakage 0.12: at the held-out 100 kPa rolling resistance meets the weakened curve (0.077) "
+                  "and breakage takes off 3 % (0.265 -> 0.257): explained by the wrong effect",
+    "withheld_f": "size factor 2: beyond a kn refit up-scaling is a finite-size effect below the coarse sample's "
+                  "scatter (docs/gap.md); the kept packing (1.5) misses 100 kPa worse than the base (0.53 vs 0.39)",
+    "withheld_g": "size factor 3: as f; the kept packing (2.5) misses 100 kPa worse than the base (0.50 vs 0.28)",
 }
 
 

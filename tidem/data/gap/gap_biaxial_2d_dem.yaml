@@ -16,8 +16,8 @@
 # the data's own scatter, not a model's).
 # 100 kPa is held out (200 and 400 kPa calibrate): on this split the no-effect, both
 # rolling-resistance and the uncatalogued datasets of the DEM suite get what issue 7
-# asks; breakage, which acts most at 400 kPa, is found when 400 kPa is held out as
-# well, and no single held-out pressure suits every effect; holding out each pressure in
+# asks; breakage, which acts most at 400 kPa, is found at its larger strength when
+# 400 kPa is held out as well, and no single held-out pressure suits every effect; holding out each pressure in
 # turn (holdout.pressures: each) gets fewer (docs/gap.md, "Other splits").  Each
 # effect's dose is searched on the DEM itself: the three best of the interpolated
 # optimum and the scan doses are simulated, the best fit of the calibration curves kept
