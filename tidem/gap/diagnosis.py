@@ -432,15 +432,14 @@ def _cross_validate(curves, make_sim, base_params, effects, options, cache, log,
         if any(r is None for r in per):      # left out of a fold (its case could not be made)
             continue
         held = _out_of_fold(steps, per, options.dim)
-        G = held["rms"]
+        G, calibration = held["rms"], _pooled([r["calibration_rms"] for r in per])
         scored.append({"effect": name, "parameter": per[0]["parameter"],
                        "strength": float(np.mean([r["strength"] for r in per])),
                        "fold_strengths": [r["strength"] for r in per],
                        "parameters": mean([r["parameters"] for r in per]), "held_out_rms": G,
-                       "calibration_rms": _pooled([r["calibration_rms"] for r in per]),
-                       "reduction": 1.0 - G / G0 if G0 > 0 else 0.0,
+                       "calibration_rms": calibration, "reduction": 1.0 - G / G0 if G0 > 0 else 0.0,
                        "helps": bool((G0 - G) > max(options.min_reduction * G0, noise)),
-                       "calibration": {"rms": _pooled([r["calibration_rms"] for r in per])}, "held_out": held})
+                       "calibration": {"rms": calibration}, "held_out": held})
     scored.sort(key=lambda s: s["held_out_rms"])
     log(f"pooled over {len(folds)} folds: base held-out RMS {G0:.4g}, noise floor {noise:.3g}, threshold "
         f"{threshold:.3g}; " + ", ".join(f"{r['effect']} {r['held_out_rms']:.4g}" for r in scored))
